@@ -1,0 +1,101 @@
+"""The three cascade controllers of MODEL.md: linear PD, geometric, weighted geometric.
+
+Each controller has a position loop (2 Hz: thrust u1 and attitude target) and
+an attitude loop (10 Hz: body moments M). Both read one measurement vector
+(12): position, velocity, ZXY Euler angles, body rates. They use the nominal
+model (``Body``), never the true plant.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from pipeline.sim.dynamics import Body
+from pipeline.sim.rotations import euler_to_rotation, rotation_to_euler, vee, wrap_angle
+
+CONTROLLER_KINDS = {"linear": 0, "geometric": 1, "weighted_geometric": 2}
+LINEAR, GEOMETRIC, WEIGHTED_GEOMETRIC = 0, 1, 2
+
+
+class Gains(NamedTuple):
+    """Controller gains (attitude gains normalised by inertia) and the weighting w."""
+
+    kp_xy: float
+    kd_xy: float
+    kp_z: float
+    kd_z: float
+    kp_att: float
+    kd_att: float
+    kp_yaw: float
+    kd_yaw: float
+    weight: float
+
+
+@njit(cache=True)
+def desired_rotation(force: np.ndarray, yaw: float) -> np.ndarray:
+    """R_d = [b1d b2d b3d] with b3d along the desired force and b1 near (cos yaw, sin yaw, 0)."""
+    b3d = force / math.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2)
+    b1c = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    b2d = np.cross(b3d, b1c)
+    b2d /= math.sqrt(b2d[0] ** 2 + b2d[1] ** 2 + b2d[2] ** 2)
+    b1d = np.cross(b2d, b3d)
+    Rd = np.empty((3, 3))
+    Rd[:, 0], Rd[:, 1], Rd[:, 2] = b1d, b2d, b3d
+    return Rd
+
+
+@njit(cache=True)
+def position_loop(kind: int, meas: np.ndarray, ref: np.ndarray, model: Body,
+                  gains: Gains) -> tuple[float, np.ndarray, np.ndarray]:
+    """Thrust u1, desired rotation R_d and desired ZXY Euler angles from one measurement."""
+    ex, ey, ez = ref[0] - meas[0], ref[1] - meas[1], ref[2] - meas[2]
+    evx, evy, evz = ref[3] - meas[3], ref[4] - meas[4], ref[5] - meas[5]
+    ax = ref[6] + gains.kd_xy * evx + gains.kp_xy * ex
+    ay = ref[7] + gains.kd_xy * evy + gains.kp_xy * ey
+    az = ref[8] + gains.kd_z * evz + gains.kp_z * ez
+    yaw_d = ref[9]
+    if kind == LINEAR:
+        u1 = model.mass * (model.gravity + az)
+        eta_d = np.array([
+            (ax * math.sin(yaw_d) - ay * math.cos(yaw_d)) / model.gravity,
+            (ax * math.cos(yaw_d) + ay * math.sin(yaw_d)) / model.gravity,
+            yaw_d,
+        ])
+        return u1, euler_to_rotation(eta_d[0], eta_d[1], eta_d[2]), eta_d
+    force = model.mass * np.array([ax, ay, az + model.gravity])
+    Rd = desired_rotation(force, yaw_d)
+    eta_d = np.array(rotation_to_euler(Rd))
+    eta = meas[6:9]
+    if kind == WEIGHTED_GEOMETRIC:
+        # eta_w = (w eta + eta_d) / (w + 1), with the angle difference wrapped
+        step = np.empty(3)
+        for i in range(3):
+            step[i] = wrap_angle(eta_d[i] - eta[i]) / (gains.weight + 1.0)
+        eta = eta + step
+    b3 = euler_to_rotation(eta[0], eta[1], eta[2])[:, 2]
+    u1 = force[0] * b3[0] + force[1] * b3[1] + force[2] * b3[2]
+    return u1, Rd, eta_d
+
+
+@njit(cache=True)
+def attitude_loop(kind: int, meas: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray, model: Body,
+                  gains: Gains) -> np.ndarray:
+    """Body moments M (N m) that steer the measured attitude to the target."""
+    w = meas[9:12]
+    J = np.array([model.jxx, model.jyy, model.jzz])
+    if kind == LINEAR:
+        acc = np.array([
+            gains.kp_att * (eta_d[0] - meas[6]) - gains.kd_att * w[0],
+            gains.kp_att * (eta_d[1] - meas[7]) - gains.kd_att * w[1],
+            gains.kp_yaw * wrap_angle(eta_d[2] - meas[8]) - gains.kd_yaw * w[2],
+        ])
+        return J * acc
+    R = euler_to_rotation(meas[6], meas[7], meas[8])
+    e_R = 0.5 * vee(Rd.T @ R - R.T @ Rd)
+    k_R = np.array([gains.kp_att, gains.kp_att, gains.kp_yaw])
+    k_w = np.array([gains.kd_att, gains.kd_att, gains.kd_yaw])
+    return J * (-k_R * e_R - k_w * w) + np.cross(w, J * w)

@@ -1,0 +1,184 @@
+"""One fully resolved set of run parameters, with the defaults and the validity rules of MODEL.md.
+
+The field names are the parameter names of a study spec (STUDIES.md); each
+field's metadata names the spec table it belongs to, so the spec reader takes
+its schema from here and every rule lives in one place.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from pipeline.sim.controllers import CONTROLLER_KINDS
+from pipeline.sim.trajectories import TRAJECTORY_KINDS
+
+ENGINE_GEOMETRIES = ("msl", "custom")
+VECTOR_FIELDS = ("inertia_kg_m2", "inertia_scale")
+MATRIX_FIELDS = ("engine_positions_m", "engine_directions")
+
+
+def _p(table: str, default: Any, doc: str) -> Any:
+    """A parameter of spec table ``table`` with its default and a one-line meaning."""
+    return field(default=default, metadata={"table": table, "doc": doc})
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Everything that determines one run. Equal params give bit-identical results."""
+
+    # [simulation]
+    duration_s: float = _p("simulation", 100.0, "simulated time (s)")
+    dynamics_hz: int = _p("simulation", 5000, "RK4 rate (Hz)")
+    attitude_hz: int = _p("simulation", 10, "attitude loop rate (Hz)")
+    position_hz: int = _p("simulation", 2, "position loop rate (Hz)")
+    tilt_limit_deg: float = _p("simulation", 80.0, "tilt beyond which a run has diverged (deg)")
+    error_limit_m: float = _p("simulation", 100.0, "position error beyond which a run has diverged (m)")
+    # [vehicle]: the nominal vehicle the controllers are designed for
+    mass_kg: float = _p("vehicle", 2000.0, "nominal mass (kg)")
+    inertia_kg_m2: tuple[float, float, float] = _p("vehicle", (1500.0, 1500.0, 2250.0),
+                                                   "nominal principal inertia (kg m^2)")
+    thrust_min_n: float = _p("vehicle", 0.0, "engine thrust lower limit (N)")
+    thrust_max_n: float = _p("vehicle", 3100.0, "engine thrust upper limit (N)")
+    gravity_m_s2: float = _p("vehicle", 3.711, "gravity (m/s^2)")
+    isp_s: float = _p("vehicle", 220.0, "specific impulse (s)")
+    # [engines]
+    engine_geometry: str = _p("engines", "msl", "msl (generated) or custom (positions/directions)")
+    engine_radius_m: float = _p("engines", 1.6, "msl: radius of the engine ring (m)")
+    engine_height_m: float = _p("engines", 0.4, "msl: height of the engines above the CoM (m)")
+    engine_spread_deg: float = _p("engines", 10.0, "msl: half-spread of each pair (deg)")
+    engine_cant_deg: float = _p("engines", 20.0, "msl: outward cant (deg)")
+    engine_positions_m: tuple | None = _p("engines", None, "custom: 8 positions [x, y, z] (m)")
+    engine_directions: tuple | None = _p("engines", None, "custom: 8 force directions [x, y, z]")
+    # [plant]: the true vehicle relative to the nominal one
+    mass_scale: float = _p("plant", 1.0, "true mass / nominal mass")
+    inertia_scale: tuple[float, float, float] = _p("plant", (1.0, 1.0, 1.0),
+                                                   "true inertia / nominal, per axis")
+    # [trajectory]
+    trajectory: str = _p("trajectory", "circle", "circle or hover")
+    radius_m: float = _p("trajectory", 10.0, "circle radius (m)")
+    period_s: float = _p("trajectory", 30.0, "circle period (s)")
+    altitude_m: float = _p("trajectory", 20.0, "altitude (m)")
+    # [controller]
+    controller: str = _p("controller", "weighted_geometric", "linear, geometric or weighted_geometric")
+    weight: float = _p("controller", 7.0, "weighted geometric: weight w of the measured angles")
+    kp_xy: float = _p("controller", 0.16, "lateral position gain (1/s^2)")
+    kd_xy: float = _p("controller", 0.72, "lateral velocity gain (1/s)")
+    kp_z: float = _p("controller", 0.64, "vertical position gain (1/s^2)")
+    kd_z: float = _p("controller", 1.44, "vertical velocity gain (1/s)")
+    kp_att: float = _p("controller", 4.0, "roll/pitch angle gain (1/s^2)")
+    kd_att: float = _p("controller", 3.6, "roll/pitch rate gain (1/s)")
+    kp_yaw: float = _p("controller", 1.0, "yaw angle gain (1/s^2)")
+    kd_yaw: float = _p("controller", 2.0, "yaw rate gain (1/s)")
+    # [noise]
+    sensor_snr_db: float = _p("noise", math.inf, "SNR of the measured state (dB, inf = none)")
+    thruster_snr_db: float = _p("noise", math.inf, "SNR of the thrusters (dB, inf = none)")
+    position_sigma_m: float | None = _p("noise", None, "absolute position noise (m), overrides SNR")
+    velocity_sigma_m_s: float | None = _p("noise", None, "absolute velocity noise (m/s)")
+    angle_sigma_rad: float | None = _p("noise", None, "absolute Euler angle noise (rad)")
+    rate_sigma_rad_s: float | None = _p("noise", None, "absolute body rate noise (rad/s)")
+    thrust_sigma_n: float | None = _p("noise", None, "absolute thrust noise per engine (N)")
+    # identity
+    seed: int = field(default=0, metadata={"table": None, "doc": "seed of the run's noise"})
+
+    def __post_init__(self) -> None:
+        for name in VECTOR_FIELDS:
+            value = getattr(self, name)
+            if isinstance(value, (int, float)):
+                value = (value, value, value)
+            object.__setattr__(self, name, tuple(float(v) for v in value))
+        for name in MATRIX_FIELDS:
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, tuple(tuple(float(v) for v in row) for row in value))
+        problems = validate(self)
+        if problems:
+            raise ParamError(*problems[0])
+
+    def replace(self, **changes: Any) -> RunParams:
+        """A copy with some fields changed (validated again)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(changes)
+        return RunParams(**values)
+
+
+class ParamError(ValueError):
+    """A parameter value that no run can use; ``name`` is the parameter at fault."""
+
+    def __init__(self, name: str, message: str) -> None:
+        super().__init__(f"{name}: {message}")
+        self.name = name
+        self.message = message
+
+
+def parameter_fields() -> dict[str, Any]:
+    """The spec parameters (every field but the seed), by name."""
+    return {f.name: f for f in fields(RunParams) if f.metadata["table"] is not None}
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not math.isnan(x) and not math.isinf(x)
+
+
+def validate(p: RunParams) -> list[tuple[str, str]]:
+    """Every (parameter, problem) that makes ``p`` unusable; empty when it is valid."""
+    problems: list[tuple[str, str]] = []
+
+    def need(ok: bool, name: str, message: str) -> None:
+        if not ok:
+            problems.append((name, message))
+
+    positive = ("duration_s", "mass_kg", "thrust_max_n", "gravity_m_s2", "isp_s", "engine_radius_m",
+                "mass_scale", "period_s", "radius_m", "tilt_limit_deg", "error_limit_m")
+    for name in positive:
+        value = getattr(p, name)
+        need(_finite(value) and value > 0, name, f"must be a finite number > 0, got {value!r}")
+    for name in ("inertia_kg_m2", "inertia_scale"):
+        value = getattr(p, name)
+        need(len(value) == 3 and all(_finite(v) and v > 0 for v in value), name,
+             f"must be 3 finite numbers > 0, got {list(value)!r}")
+    for name in ("dynamics_hz", "attitude_hz", "position_hz"):
+        value = getattr(p, name)
+        need(isinstance(value, int) and value > 0, name, f"must be a whole number > 0, got {value!r}")
+    if not problems:
+        need(p.dynamics_hz % p.attitude_hz == 0, "attitude_hz",
+             f"must divide dynamics_hz = {p.dynamics_hz}, got {p.attitude_hz}")
+        need(p.attitude_hz % p.position_hz == 0, "position_hz",
+             f"must divide attitude_hz = {p.attitude_hz} (position updates fall on attitude "
+             f"updates), got {p.position_hz}")
+        need(round(p.duration_s * p.dynamics_hz) >= 1, "duration_s", "is shorter than one step")
+    for name in ("thrust_min_n", "altitude_m", "engine_height_m", "engine_spread_deg", "engine_cant_deg"):
+        value = getattr(p, name)
+        need(_finite(value), name, f"must be a finite number, got {value!r}")
+    need(_finite(p.thrust_min_n) and p.thrust_min_n >= 0, "thrust_min_n", "must be >= 0")
+    if _finite(p.thrust_min_n) and _finite(p.thrust_max_n):
+        need(p.thrust_min_n < p.thrust_max_n, "thrust_min_n",
+             f"must be below thrust_max_n = {p.thrust_max_n}, got {p.thrust_min_n}")
+    need(_finite(p.altitude_m) and p.altitude_m > 0, "altitude_m", "must be > 0 (the ground is z = 0)")
+    need(p.tilt_limit_deg < 180 if _finite(p.tilt_limit_deg) else True, "tilt_limit_deg", "must be < 180")
+    for name in ("weight", "kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw"):
+        value = getattr(p, name)
+        need(_finite(value) and value >= 0, name, f"must be a finite number >= 0, got {value!r}")
+    for name in ("sensor_snr_db", "thruster_snr_db"):
+        value = getattr(p, name)
+        need(isinstance(value, (int, float)) and not math.isnan(value) and value != -math.inf, name,
+             f"must be a number of dB or inf (no noise), got {value!r}")
+    for name in ("position_sigma_m", "velocity_sigma_m_s", "angle_sigma_rad", "rate_sigma_rad_s",
+                 "thrust_sigma_n"):
+        value = getattr(p, name)
+        need(value is None or (_finite(value) and value >= 0), name,
+             f"must be a finite number >= 0, got {value!r}")
+    need(p.controller in CONTROLLER_KINDS, "controller",
+         f"must be one of {', '.join(CONTROLLER_KINDS)}, got {p.controller!r}")
+    need(p.trajectory in TRAJECTORY_KINDS, "trajectory",
+         f"must be one of {', '.join(TRAJECTORY_KINDS)}, got {p.trajectory!r}")
+    need(p.engine_geometry in ENGINE_GEOMETRIES, "engine_geometry",
+         f"must be one of {', '.join(ENGINE_GEOMETRIES)}, got {p.engine_geometry!r}")
+    if p.engine_geometry == "custom":
+        for name in MATRIX_FIELDS:
+            value = getattr(p, name)
+            need(value is not None and len(value) == 8 and all(len(r) == 3 for r in value), name,
+                 "must be 8 rows of [x, y, z] with engine_geometry = \"custom\"")
+    need(isinstance(p.seed, int) and p.seed >= 0, "seed", f"must be a whole number >= 0, got {p.seed!r}")
+    return problems

@@ -1,0 +1,105 @@
+"""The simulator's entry point: one ``RunParams`` in, one ``RunResult`` out."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from pipeline.sim.controllers import CONTROLLER_KINDS, Gains
+from pipeline.sim.dynamics import Body
+from pipeline.sim.engines import EngineSet, msl_engines
+from pipeline.sim.kernel import (DIVERGENCE_CAUSES, METRIC_NAMES, STATUS_OK, TRACE_COLUMNS, Limits,
+                                 Timing, fly)
+from pipeline.sim.params import ParamError, RunParams
+from pipeline.sim.trajectories import TRAJECTORY_KINDS
+
+G0 = 9.80665  # standard gravity for the rocket equation (m/s^2)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outputs of one run (MODEL.md, "Outputs of one run")."""
+
+    status: str  # "ok" or "diverged"
+    cause: str  # why it diverged; "" when ok
+    metrics: dict[str, float]  # mse_x ... final_err_m, t_end_s
+    trace: pd.DataFrame | None  # decimated time series, when asked for
+
+
+def engine_set(p: RunParams) -> EngineSet:
+    """The engines of a run: the generated `msl` geometry or the custom rows."""
+    if p.engine_geometry == "custom":
+        return EngineSet(np.array(p.engine_positions_m), np.array(p.engine_directions))
+    return msl_engines(p.engine_radius_m, p.engine_height_m, p.engine_spread_deg, p.engine_cant_deg)
+
+
+def nominal_body(p: RunParams) -> Body:
+    """The model the controllers are designed with."""
+    return Body(float(p.mass_kg), *map(float, p.inertia_kg_m2), float(p.gravity_m_s2))
+
+
+def true_body(p: RunParams) -> Body:
+    """The plant actually flown: nominal mass and inertia times their scales."""
+    j = [float(a * b) for a, b in zip(p.inertia_kg_m2, p.inertia_scale)]
+    return Body(float(p.mass_kg * p.mass_scale), *j, float(p.gravity_m_s2))
+
+
+def gains(p: RunParams) -> Gains:
+    """The controller gains of a run."""
+    return Gains(*(float(getattr(p, f)) for f in Gains._fields))
+
+
+def noise_levels(p: RunParams) -> tuple[np.ndarray, np.ndarray]:
+    """Relative (10^(-SNR/20)) and absolute (-1 = unset) sigma of the five noise groups."""
+    def rel(snr: float) -> float:
+        return 0.0 if math.isinf(snr) else 10.0 ** (-snr / 20.0)
+
+    relative = np.array([rel(p.sensor_snr_db)] * 4 + [rel(p.thruster_snr_db)])
+    absolute = np.array([-1.0 if s is None else float(s) for s in (
+        p.position_sigma_m, p.velocity_sigma_m_s, p.angle_sigma_rad, p.rate_sigma_rad_s,
+        p.thrust_sigma_n)])
+    return relative, absolute
+
+
+def timing(p: RunParams, trace_hz: float) -> Timing:
+    """Step counts of the cascade; trace_hz = 0 keeps no trace."""
+    steps_per_trace = 0
+    if trace_hz:
+        if trace_hz < 0 or p.dynamics_hz % trace_hz:
+            raise ParamError("trace_hz", f"must divide dynamics_hz = {p.dynamics_hz}, got {trace_hz}")
+        steps_per_trace = int(p.dynamics_hz // trace_hz)
+    return Timing(int(round(p.duration_s * p.dynamics_hz)), p.dynamics_hz // p.attitude_hz,
+                  p.dynamics_hz // p.position_hz, steps_per_trace, 1.0 / p.dynamics_hz)
+
+
+def simulate(p: RunParams, trace_hz: float = 0.0) -> RunResult:
+    """Fly one run. Noise comes from ``numpy.random.default_rng(p.seed)``: 12 sensor then 8
+    thruster standard normals per attitude update, drawn up front, scaled to each group's sigma."""
+    t = timing(p, trace_hz)
+    engines = engine_set(p)
+    n_updates = -(-t.n_steps // t.steps_per_attitude)
+    rng = np.random.default_rng(p.seed)
+    sensor_z = rng.standard_normal((n_updates, 12))
+    thrust_z = rng.standard_normal((n_updates, 8))
+    relative, absolute = noise_levels(p)
+    limits = Limits(float(p.thrust_min_n), float(p.thrust_max_n),
+                    math.cos(math.radians(p.tilt_limit_deg)), float(p.error_limit_m), p.isp_s * G0)
+    n_trace_max = -(-t.n_steps // t.steps_per_trace) if t.steps_per_trace else 0
+    trace = np.empty((n_trace_max, len(TRACE_COLUMNS)))
+    traj_params = np.array([p.radius_m, p.period_s, p.altitude_m], dtype=float)
+    metrics, n_trace = fly(
+        CONTROLLER_KINDS[p.controller], TRAJECTORY_KINDS[p.trajectory], traj_params,
+        true_body(p), nominal_body(p), gains(p), t, limits,
+        np.ascontiguousarray(engines.allocation_pinv()), engines.directions,
+        np.ascontiguousarray(engines.torque_arms), relative, absolute, sensor_z, thrust_z, trace)
+    values = dict(zip(METRIC_NAMES, (float(v) for v in metrics)))
+    code = int(values.pop("status_code"))
+    return RunResult(
+        status="ok" if code == STATUS_OK else "diverged",
+        cause=DIVERGENCE_CAUSES.get(code, ""),
+        metrics=values,
+        trace=pd.DataFrame(trace[:n_trace], columns=list(TRACE_COLUMNS)) if t.steps_per_trace else None,
+    )

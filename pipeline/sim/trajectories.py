@@ -1,0 +1,45 @@
+"""Reference trajectories: desired position, velocity, acceleration and yaw at time t.
+
+Each trajectory is a compiled function ``f(t, params, out)`` that fills
+``out`` with (x, y, z, vx, vy, vz, ax, ay, az, yaw). To add one, write such a
+function, give it the next code in ``TRAJECTORY_KINDS`` and a branch in
+``desired``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+TRAJECTORY_KINDS = {"circle": 0, "hover": 1}
+REFERENCE_SIZE = 10
+
+
+@njit(cache=True)
+def circle(t: float, params: np.ndarray, out: np.ndarray) -> None:
+    """x_d = (rho cos Wt, rho sin Wt, h0), psi_d = 0; params = (rho, period, h0)."""
+    rho, period, h0 = params[0], params[1], params[2]
+    w = 2.0 * math.pi / period
+    c, s = math.cos(w * t), math.sin(w * t)
+    out[0], out[1], out[2] = rho * c, rho * s, h0
+    out[3], out[4], out[5] = -rho * w * s, rho * w * c, 0.0
+    out[6], out[7], out[8] = -rho * w * w * c, -rho * w * w * s, 0.0
+    out[9] = 0.0
+
+
+@njit(cache=True)
+def hover(t: float, params: np.ndarray, out: np.ndarray) -> None:
+    """Stationkeeping at (0, 0, h0) with psi_d = 0; params = (rho, period, h0), only h0 used."""
+    out[:] = 0.0
+    out[2] = params[2]
+
+
+@njit(cache=True)
+def desired(kind: int, t: float, params: np.ndarray, out: np.ndarray) -> None:
+    """Evaluate the trajectory with code ``kind`` at time t into ``out``."""
+    if kind == 0:
+        circle(t, params, out)
+    else:
+        hover(t, params, out)

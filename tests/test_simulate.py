@@ -1,0 +1,118 @@
+"""Whole runs of the simulator: hover, the circle, noise, seeds, divergence and perturbations."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pipeline.sim import ParamError, RunParams, simulate
+from pipeline.sim.kernel import TRACE_COLUMNS
+
+CONTROLLERS = ["linear", "geometric", "weighted_geometric"]
+G = 3.711
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_hover_without_noise_holds_position_at_98729_n(controller):
+    r = simulate(RunParams(controller=controller, trajectory="hover", duration_s=20.0), trace_hz=10)
+    assert r.status == "ok" and r.cause == ""
+    assert r.metrics["max_err_m"] < 1e-9
+    thrusts = r.trace[[f"thrust_{i}" for i in range(8)]].to_numpy()
+    np.testing.assert_allclose(thrusts, 987.29, atol=0.005)
+    # fuel of a hover: the canted engines burn m g t / (cos 20 deg Isp g0)
+    expected = 2000 * G * 20 / (math.cos(math.radians(20.0)) * 220 * 9.80665)
+    assert r.metrics["fuel_kg"] == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_each_controller_tracks_the_circle(controller):
+    r = simulate(RunParams(controller=controller))
+    assert r.status == "ok"
+    assert r.metrics["t_end_s"] == pytest.approx(100.0)
+    assert r.metrics["max_err_m"] < 5.0  # the velocity jump at t = 0
+    assert r.metrics["final_err_m"] < 1.0
+    assert 10.0 < r.metrics["max_tilt_deg"] < 30.0  # the paper: within +-20 deg or so
+    assert r.metrics["mse_x"] < 1.0 and r.metrics["mse_y"] < 1.0
+
+
+def test_vertical_error_orders_linear_geometric_weighted():
+    mse_z = {c: simulate(RunParams(controller=c)).metrics["mse_z"] for c in CONTROLLERS}
+    assert mse_z["linear"] > mse_z["geometric"] > mse_z["weighted_geometric"]
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_perturbed_mass_gives_the_pd_steady_offset(controller):
+    """A PD law without integral action settles g dm/m / Kp_z below the target."""
+    p = RunParams(controller=controller, trajectory="hover", mass_scale=1.1, duration_s=60.0)
+    r = simulate(p, trace_hz=10)
+    offset = r.trace["z"].iloc[-1] - p.altitude_m
+    assert offset == pytest.approx(-G * 0.1 / p.kp_z, rel=1e-6)
+
+
+def test_same_seed_is_bit_identical_and_another_seed_differs():
+    p = RunParams(controller="geometric", sensor_snr_db=40.0, thruster_snr_db=40.0, duration_s=20.0, seed=7)
+    a, b = simulate(p, trace_hz=20), simulate(p, trace_hz=20)
+    assert a.metrics == b.metrics
+    assert a.trace.equals(b.trace)
+    c = simulate(p.replace(seed=8))
+    assert c.metrics["mse_z"] != a.metrics["mse_z"]
+
+
+def test_noise_degrades_tracking_and_each_group_can_be_set_apart():
+    base = RunParams(controller="weighted_geometric", duration_s=30.0, seed=3)
+    clean = simulate(base).metrics["mse_z"]
+    sensor = simulate(base.replace(sensor_snr_db=20.0)).metrics["mse_z"]
+    thruster = simulate(base.replace(thruster_snr_db=20.0)).metrics["mse_z"]
+    absolute = simulate(base.replace(position_sigma_m=0.5)).metrics["mse_z"]
+    assert sensor > 10 * clean and absolute > 10 * clean
+    assert thruster > 1.5 * clean  # eight engines average out much of it
+    assert len({sensor, thruster, absolute}) == 3
+
+
+def test_unstable_gains_are_caught_as_diverged():
+    r = simulate(RunParams(controller="linear", kp_xy=1.0))
+    assert r.status == "diverged"
+    assert r.cause == "tilt limit exceeded"
+    assert r.metrics["t_end_s"] < 100.0
+    assert r.metrics["max_tilt_deg"] > 80.0
+    assert all(math.isfinite(v) for v in r.metrics.values())
+
+
+def test_falling_below_the_ground_is_diverged():
+    r = simulate(RunParams(trajectory="hover", altitude_m=0.5, mass_scale=1.5, duration_s=30.0))
+    assert (r.status, r.cause) == ("diverged", "altitude below 0")
+
+
+def test_low_thrust_limit_saturates_the_velocity_jump():
+    r = simulate(RunParams(controller="linear", thrust_max_n=1100.0, duration_s=20.0))
+    assert 0.0 < r.metrics["sat_frac"] < 1.0
+    assert simulate(RunParams(controller="linear", duration_s=20.0)).metrics["sat_frac"] == 0.0
+
+
+def test_trace_columns_and_rate():
+    r = simulate(RunParams(duration_s=10.0), trace_hz=20)
+    assert list(r.trace.columns) == list(TRACE_COLUMNS)
+    assert len(r.trace) == 200
+    np.testing.assert_allclose(np.diff(r.trace["t"]), 0.05)
+    assert simulate(RunParams(duration_s=1.0)).trace is None
+
+
+def test_a_coarser_dynamics_rate_changes_little():
+    fine = simulate(RunParams(controller="geometric", duration_s=30.0)).metrics["mse_x"]
+    coarse = simulate(RunParams(controller="geometric", duration_s=30.0, dynamics_hz=1000)).metrics["mse_x"]
+    assert coarse == pytest.approx(fine, rel=1e-3)
+
+
+@pytest.mark.parametrize("change,name", [
+    ({"attitude_hz": 7}, "attitude_hz"),
+    ({"position_hz": 3}, "position_hz"),
+    ({"mass_kg": -1.0}, "mass_kg"),
+    ({"thrust_min_n": 4000.0}, "thrust_min_n"),
+    ({"inertia_scale": (1.0, 0.0, 1.0)}, "inertia_scale"),
+    ({"controller": "pid"}, "controller"),
+    ({"kp_z": float("nan")}, "kp_z"),
+])
+def test_invalid_parameters_name_the_parameter(change, name):
+    with pytest.raises(ParamError) as err:
+        RunParams(**change)
+    assert err.value.name == name

@@ -116,3 +116,9 @@ def test_invalid_parameters_name_the_parameter(change, name):
     with pytest.raises(ParamError) as err:
         RunParams(**change)
     assert err.value.name == name
+
+
+def test_an_inertia_no_rigid_body_can_have_is_refused():
+    with pytest.raises(ParamError, match="triangle inequality") as err:
+        RunParams(inertia_scale=(0.7, 0.7, 1.3))
+    assert err.value.name == "inertia_scale"

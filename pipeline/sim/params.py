@@ -138,6 +138,12 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
         value = getattr(p, name)
         need(len(value) == 3 and all(_finite(v) and v > 0 for v in value), name,
              f"must be 3 finite numbers > 0, got {list(value)!r}")
+    if not problems:
+        true_j = [a * b for a, b in zip(p.inertia_kg_m2, p.inertia_scale)]
+        for name, j in (("inertia_kg_m2", p.inertia_kg_m2), ("inertia_scale", true_j)):
+            need(all(j[i] + j[(i + 1) % 3] >= j[(i + 2) % 3] for i in range(3)), name,
+                 f"gives principal inertia {[round(v, 3) for v in j]} that breaks the triangle "
+                 "inequality (each moment must be at most the sum of the other two)")
     for name in ("dynamics_hz", "attitude_hz", "position_hz"):
         value = getattr(p, name)
         need(isinstance(value, int) and value > 0, name, f"must be a whole number > 0, got {value!r}")

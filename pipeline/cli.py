@@ -1,0 +1,100 @@
+"""The `pipeline` command line (STUDIES.md). Exit status: 0 done, 2 bad spec or usage, 1 anything else."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from pipeline.spec.load import SpecError
+from pipeline.store.store import StoreBusy
+
+
+def parser() -> argparse.ArgumentParser:
+    """The argument parser with one sub-command per stage a user touches."""
+    p = argparse.ArgumentParser(prog="pipeline", description="Monte Carlo robustness studies of the "
+                                "descent vehicle's flight controllers.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run what the store is missing; print a summary table",
+                         description="Run every run of SPEC that its store lacks (resuming an interrupted "
+                                     "study), then print a summary per case.")
+    run.add_argument("spec", metavar="SPEC", help="study spec (TOML)")
+    run.add_argument("--store", metavar="DIR", help="result store (default: data/<study name>)")
+    run.add_argument("--jobs", type=positive, default=2, metavar="N", help="worker processes (default 2)")
+    run.add_argument("--backend", choices=("loky", "dask"), default="loky",
+                     help="loky: processes on this machine; dask: an existing dask.distributed cluster")
+    run.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="the dask scheduler (with --backend dask)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    exp = sub.add_parser("expand", help="list cases and run count; run nothing",
+                         description="Print the cases of SPEC, its run count and estimated compute time.")
+    exp.add_argument("spec", metavar="SPEC")
+    exp.add_argument("--jobs", type=positive, default=2, metavar="N", help="workers for the time estimate")
+
+    st = sub.add_parser("status", help="done / missing / diverged / errors of a store",
+                        description="Count the runs of STORE by state and report unreadable chunks.")
+    st.add_argument("store", metavar="STORE")
+
+    rp = sub.add_parser("replay", help="re-simulate one run, check it, keep its trace",
+                        description="Fly RUN_ID of STORE again, check its metrics bit for bit against the "
+                                    "stored row and write its trace to STORE/traces/.")
+    rp.add_argument("store", metavar="STORE")
+    rp.add_argument("run_id", metavar="RUN_ID")
+    return p
+
+
+def positive(text: str) -> int:
+    """A whole number >= 1 (for --jobs)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def dispatch(args: argparse.Namespace) -> int:
+    """Run the chosen command; its exit status."""
+    if args.command == "run":
+        from pipeline.commands.run import run_study
+
+        if (args.backend == "dask") != (args.scheduler is not None):
+            raise SpecError("--scheduler", None, "goes with --backend dask, and dask needs a scheduler address")
+        run_study(args.spec, args.store, args.jobs, args.backend, args.scheduler, args.quiet)
+        return 0
+    if args.command == "expand":
+        from pipeline.commands.expand import expand_study
+
+        expand_study(args.spec, args.jobs)
+        return 0
+    if args.command == "status":
+        from pipeline.commands.status import store_status
+
+        store_status(args.store)
+        return 0
+    from pipeline.commands.replay import replay_run
+
+    return 0 if replay_run(args.store, args.run_id) else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `pipeline` script."""
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `pipeline ... | head` ends quietly
+    args = parser().parse_args(argv)
+    try:
+        return dispatch(args)
+    except SpecError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except StoreBusy as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted: finished runs are stored; run the same command to resume", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

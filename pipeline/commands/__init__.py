@@ -1,0 +1,1 @@
+"""The sub-commands of the `pipeline` command line, one module each."""

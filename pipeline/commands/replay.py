@@ -1,0 +1,47 @@
+"""`pipeline replay STORE RUN_ID`: fly one stored run again, check it bit for bit, keep its trace."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+from pipeline.commands.run import Print
+from pipeline.commands.status import open_store
+from pipeline.execute.worker import run_one
+from pipeline.expand.runs import expand
+from pipeline.spec.load import SpecError, load_spec
+from pipeline.store.columns import METRIC_COLUMNS
+
+CHECKED = ("status", "cause", "t_end_s") + METRIC_COLUMNS
+
+
+def same(a: object, b: object) -> bool:
+    """Equal to the bit, NaN equal to NaN."""
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+def replay_run(store_dir: str | Path, run_id: str, say: Print = print) -> bool:
+    """Re-simulate a stored run with its trace; print each checked value; True when all match."""
+    store = open_store(store_dir)
+    spec = load_spec(store.spec_path)
+    run = next((r for r in expand(spec) if r.run_id == run_id), None)
+    if run is None:
+        raise SpecError(store.root, "run_id", f"{run_id!r} is not a run of study {spec.name!r}")
+    rows = store.read_runs()
+    stored = rows[rows["run_id"] == run_id]
+    if stored.empty:
+        raise SpecError(store.root, "run_id", f"{run_id!r} has not been run yet (pipeline run first)")
+    old = stored.iloc[0].to_dict()
+    row, trace = run_one(dataclasses.replace(run, keep_trace=True), spec.trace_hz)
+    ok = True
+    for col in CHECKED:
+        match = same(old[col], row[col])
+        ok &= match
+        say(f"{col:14} stored {old[col]!r:>24}  replayed {row[col]!r:>24}  {'ok' if match else 'DIFFERENT'}")
+    if trace is not None:
+        say(f"trace: {store.write_trace(run_id, trace)}")
+    say("replay matches the store bit for bit" if ok else "replay DIFFERS from the store")
+    return ok

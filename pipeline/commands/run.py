@@ -1,0 +1,99 @@
+"""`pipeline run SPEC`: run what the store is missing, then print a summary per case."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+import pandas as pd
+
+from pipeline.execute.runner import execute
+from pipeline.expand.runs import Run, case_label, expand
+from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
+from pipeline.store.store import Store
+
+Print = Callable[[str], None]
+
+
+def default_store(spec: Spec) -> Path:
+    """data/<name>/ under the working folder."""
+    return Path("data") / spec.name
+
+
+def flatten(doc: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested TOML document as {"table.key": value}."""
+    out: dict[str, Any] = {}
+    for k, v in doc.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def check_frozen(store: Store, spec: Spec, runs: list[Run], say: Print) -> None:
+    """Freeze the spec on first use; later, accept it only if it keeps every stored run's id."""
+    new_doc = resolved_document(spec)
+    if not store.exists():
+        store.freeze(new_doc)
+        return
+    frozen = load_spec(store.spec_path)
+    old_doc = resolved_document(frozen)
+    if old_doc == new_doc:
+        return
+    old_ids = {r.run_id for r in expand(frozen)}
+    new_ids = {r.run_id for r in runs}
+    changed = sorted(k for k in flatten(old_doc).keys() | flatten(new_doc).keys()
+                     if flatten(old_doc).get(k) != flatten(new_doc).get(k))
+    if not old_ids <= new_ids:
+        raise SpecError(spec.path, changed[0],
+                        f"differs from the study frozen in {store.spec_path} (changed: {', '.join(changed)}), "
+                        f"which would change {len(old_ids - new_ids)} of its runs; only adding runs "
+                        "(more replicates, more sweep values) is allowed; use --store for a new store")
+    store.freeze(new_doc)
+    say(f"spec adds {len(new_ids - old_ids)} runs to the frozen study (changed: {', '.join(changed)})")
+
+
+def summary_table(runs: list[Run], rows: pd.DataFrame) -> pd.DataFrame:
+    """Per case: runs stored, ok / diverged / error counts and mean MSE x, y, z."""
+    labels = {r.case_id: case_label(r.case) for r in runs}
+    rows = rows[rows["case_id"].isin(labels)]
+    g = rows.groupby("case_id", sort=False)
+    out = pd.DataFrame({
+        "n": g.size(),
+        "ok": g["status"].apply(lambda s: int((s == "ok").sum())),
+        "diverged": g["status"].apply(lambda s: int((s == "diverged").sum())),
+        "error": g["status"].apply(lambda s: int((s == "error").sum())),
+        "mse_x": g["mse_x"].mean(), "mse_y": g["mse_y"].mean(), "mse_z": g["mse_z"].mean(),
+    })
+    order = list(dict.fromkeys(r.case_id for r in runs if r.case_id in out.index))
+    out = out.loc[order]
+    out.index = [labels[c] for c in out.index]
+    out.index.name = "case"
+    return out
+
+
+def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: int = 2,
+              backend: str = "loky", scheduler: str | None = None, quiet: bool = False,
+              say: Print = print) -> Store:
+    """Run every missing run of the spec into its store and print the summary; return the store."""
+    spec = load_spec(spec_path)
+    store = Store(store_dir or default_store(spec))
+    runs = list(expand(spec))
+    with store.locked():
+        check_frozen(store, spec, runs, say)
+        store.remove_temporaries()
+        scan = store.scan()
+        for path, why in scan.corrupt:
+            say(f"corrupt chunk {path.name} ({why}): moved to {store.quarantine(path).name}; its runs are redone")
+        todo = [r for r in runs if r.run_id not in scan.run_ids]
+        where = f"the dask cluster at {scheduler}" if backend == "dask" else f"{jobs} worker(s)"
+        say(f"{spec.name}: {len(runs)} runs, {len(runs) - len(todo)} already stored, "
+            f"running {len(todo)} on {where}")
+        if todo:
+            execute(todo, store, spec.trace_hz, jobs, backend, scheduler, quiet)
+    with pd.option_context("display.width", 160, "display.max_columns", 20, "display.float_format", "{:.4g}".format):
+        say(summary_table(runs, store.read_runs()).to_string())
+    say(f"store: {store.root}")
+    return store

@@ -1,0 +1,100 @@
+"""Stage 3: run batches of runs through joblib (loky on this machine, or a dask cluster).
+
+Results stream back as batches finish and are written in chunks, so memory
+stays flat however many runs a study has, and a kill loses only the chunk in
+the making.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from contextlib import ExitStack
+from typing import Iterator
+
+from joblib import Parallel, delayed, parallel_config
+from tqdm import tqdm
+
+from pipeline.execute.worker import Outcome, run_batch
+from pipeline.expand.runs import STEP_SECONDS, Run
+from pipeline.store.columns import table
+from pipeline.store.store import Store
+
+BATCH_SECONDS = 0.5  # compute per dispatched task: loky's ~2 ms dispatch is then < 1%
+CHUNK_ROWS = 500  # rows per Parquet chunk at most
+CHUNK_SECONDS = 10.0  # and at least one chunk this often, so a kill loses little
+
+
+def batch_size(runs: list[Run], jobs: int) -> int:
+    """Runs per task: about BATCH_SECONDS of compute, yet at least four tasks per worker."""
+    steps = sum(r.params.duration_s * r.params.dynamics_hz for r in runs if r.params)
+    per_run = max(steps * STEP_SECONDS / max(len(runs), 1), 1e-6)
+    wanted = math.ceil(BATCH_SECONDS / per_run)
+    return max(1, min(wanted, len(runs) // (4 * jobs) or 1))
+
+
+def batches(runs: list[Run], size: int) -> Iterator[list[Run]]:
+    """Consecutive slices of ``size`` runs."""
+    for i in range(0, len(runs), size):
+        yield runs[i:i + size]
+
+
+class ChunkWriter:
+    """Buffers finished rows and writes them as whole Parquet chunks; traces go straight out."""
+
+    def __init__(self, store: Store) -> None:
+        self.store = store
+        self.rows: list[dict] = []
+        self.last = time.monotonic()
+        self.written = 0
+
+    def add(self, outcomes: list[Outcome]) -> None:
+        """Take a finished batch; write a chunk when enough rows or time have gathered."""
+        for row, trace in outcomes:
+            if trace is not None:
+                self.store.write_trace(row["run_id"], trace)
+            self.rows.append(row)
+        if len(self.rows) >= CHUNK_ROWS or time.monotonic() - self.last >= CHUNK_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write what is buffered as one chunk."""
+        if self.rows:
+            self.store.write_rows(table(self.rows))
+            self.written += len(self.rows)
+            self.rows = []
+        self.last = time.monotonic()
+
+
+def backend_config(stack: ExitStack, backend: str, jobs: int, scheduler: str | None) -> None:
+    """Enter joblib's configuration for loky (``jobs`` processes) or an existing dask cluster."""
+    if backend == "dask":
+        from dask.distributed import Client  # the optional `dask` extra
+
+        stack.enter_context(Client(scheduler))
+        stack.enter_context(parallel_config(backend="dask", n_jobs=-1))
+    else:
+        stack.enter_context(parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1))
+
+
+def execute(runs: list[Run], store: Store, trace_hz: int, jobs: int = 2, backend: str = "loky",
+            scheduler: str | None = None, quiet: bool = False) -> int:
+    """Run every run, writing rows (and kept traces) to the store; return the rows written.
+
+    On KeyboardInterrupt the finished rows are written before it propagates.
+    """
+    writer = ChunkWriter(store)
+    size = batch_size(runs, jobs)
+    show = not quiet and sys.stderr.isatty()
+    with ExitStack() as stack, tqdm(total=len(runs), unit="run", disable=not show, smoothing=0.05) as bar:
+        backend_config(stack, backend, jobs, scheduler)
+        results = Parallel(return_as="generator_unordered")(
+            delayed(run_batch)(b, trace_hz) for b in batches(runs, size))
+        try:
+            for outcomes in results:
+                writer.add(outcomes)
+                bar.update(len(outcomes))
+        finally:
+            writer.flush()
+    return writer.written

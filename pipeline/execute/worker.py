@@ -1,0 +1,32 @@
+"""What a worker process does with a batch of runs: simulate each, never raise."""
+
+from __future__ import annotations
+
+import time
+
+import pandas as pd
+from threadpoolctl import threadpool_limits
+
+from pipeline.expand.runs import Run
+from pipeline.sim.simulate import RunResult, simulate
+from pipeline.store.columns import run_row
+
+Outcome = tuple[dict, pd.DataFrame | None]  # (stored row, trace or None)
+
+
+def run_one(run: Run, trace_hz: int) -> Outcome:
+    """Simulate one run; an exception becomes an ``error`` row with its message."""
+    if run.params is None:
+        return run_row(run, None, run.problem, 0.0), None
+    start = time.perf_counter()
+    try:
+        result: RunResult = simulate(run.params, trace_hz if run.keep_trace else 0)
+    except Exception as err:  # a failing run is data: record it, keep the study going
+        return run_row(run, None, f"{type(err).__name__}: {err}", time.perf_counter() - start), None
+    return run_row(run, result, "", time.perf_counter() - start), result.trace
+
+
+def run_batch(runs: list[Run], trace_hz: int) -> list[Outcome]:
+    """Simulate a batch with BLAS pinned to one thread (one core per worker)."""
+    with threadpool_limits(limits=1):
+        return [run_one(run, trace_hz) for run in runs]

@@ -1,0 +1,5 @@
+"""Stage 4: the Parquet result store."""
+
+from pipeline.store.store import Store, StoreBusy
+
+__all__ = ["Store", "StoreBusy"]

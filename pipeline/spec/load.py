@@ -272,17 +272,23 @@ def case_params(spec_fixed: dict[str, Any], case: dict[str, Any]) -> dict[str, A
     return values
 
 
+def spec_key(name: str, case: dict[str, Any]) -> str:
+    """Where parameter ``name`` of a case was set: its sweep entry or its table key."""
+    if name in case:
+        return f"sweep.{name}"
+    if name.endswith("_snr_db") and SNR_DB in case:
+        return f"sweep.{SNR_DB}"
+    table = PARAMS[name].metadata["table"]
+    return f"{table}.{'kind' if KIND_ALIASES.get(table) == name else name}"
+
+
 def check_cases(path: Path, spec: Spec) -> None:
     """Every case must make valid run parameters; the error names the swept or fixed key at fault."""
-    tables = {n: f.metadata["table"] for n, f in PARAMS.items()}
     for case in spec.case_values():
         try:
             RunParams(**case_params(spec.fixed, case))
         except ParamError as err:
-            swept = err.name in case or (err.name.endswith("_snr_db") and SNR_DB in case)
-            key = f"sweep.{err.name if err.name in case else SNR_DB}" if swept else \
-                f"{tables.get(err.name, 'simulation')}.{err.name}"
-            raise SpecError(path, key, err.message) from None
+            raise SpecError(path, spec_key(err.name, case), err.message) from None
         hz = case.get("dynamics_hz", spec.fixed.get("dynamics_hz", PARAMS["dynamics_hz"].default))
         if spec.trace_replicates and hz % spec.trace_hz:
             raise SpecError(path, "traces.hz", f"must divide dynamics_hz = {hz}, got {spec.trace_hz}")

@@ -1,0 +1,58 @@
+"""Helpers shared by the pipeline tests: tiny specs on disk and the CLI in a subprocess."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+TINY = """
+[study]
+name = "tiny"
+seed = 11
+replicates = {replicates}
+
+[simulation]
+duration_s = {duration}
+
+[sweep]
+controller = ["linear", "weighted_geometric"]
+snr_db = [inf, 40.0]
+
+[dispersions]
+mass_scale = {{ dist = "uniform", low = 0.9, high = 1.1 }}
+"""
+
+
+@pytest.fixture
+def write_spec(tmp_path: Path):
+    """Write a spec text (dedented) to tmp_path/<name>.toml and return its path."""
+    def write(text: str, name: str = "spec") -> Path:
+        path = tmp_path / f"{name}.toml"
+        path.write_text(textwrap.dedent(text))
+        return path
+    return write
+
+
+@pytest.fixture
+def tiny_spec(write_spec):
+    """A 4-case study with a dispersion and noise; replicates and duration set per test."""
+    def make(replicates: int = 3, duration: float = 2.0, name: str = "spec") -> Path:
+        return write_spec(TINY.format(replicates=replicates, duration=duration), name)
+    return make
+
+
+def cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run `pipeline ARGS` in a new interpreter."""
+    return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def sorted_rows(store: Path) -> pd.DataFrame:
+    """The stored rows in run_id order, without the timing column (the only one that may differ)."""
+    rows = pd.read_parquet(store / "runs").drop(columns="wall_s")
+    return rows.sort_values("run_id").reset_index(drop=True)

@@ -1,0 +1,100 @@
+"""Expansion: counts, ids, seeds shared across cases, dispersion draws."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from pipeline.expand import expand
+from pipeline.expand.runs import replicate_seed
+from pipeline.spec import load_spec
+
+
+def test_runs_are_cases_times_replicates_with_unique_ids(tiny_spec):
+    runs = list(expand(load_spec(tiny_spec(replicates=5))))
+    assert len(runs) == 4 * 5
+    assert len({r.run_id for r in runs}) == 20
+    assert len({r.case_id for r in runs}) == 4
+    assert sorted({r.replicate for r in runs}) == [0, 1, 2, 3, 4]
+
+
+def test_run_ids_do_not_depend_on_the_order_of_the_sweep(write_spec):
+    a = write_spec("""
+        [study]
+        name = "a"
+        replicates = 2
+        [sweep]
+        controller = ["linear", "geometric"]
+        kp_z = [0.5, 0.64]
+        """, "a")
+    b = write_spec("""
+        [study]
+        name = "a"
+        replicates = 2
+        [sweep]
+        kp_z = [0.64, 0.5]
+        controller = ["geometric", "linear"]
+        """, "b")
+    ids_a = {(r.run_id, r.case_id) for r in expand(load_spec(a))}
+    ids_b = {(r.run_id, r.case_id) for r in expand(load_spec(b))}
+    assert ids_a == ids_b and len(ids_a) == 8
+
+
+def test_replicate_r_shares_its_seed_and_dispersion_draw_across_cases(tiny_spec):
+    runs = list(expand(load_spec(tiny_spec(replicates=4))))
+    for r in range(4):
+        same = [run for run in runs if run.replicate == r]
+        assert len({run.params.seed for run in same}) == 1
+        assert len({run.params.mass_scale for run in same}) == 1
+    assert len({run.params.mass_scale for run in runs}) == 4  # replicates differ
+    assert replicate_seed(11, 0) != replicate_seed(11, 1) != replicate_seed(12, 1)
+
+
+def test_truncated_normal_is_truly_truncated_and_inertia_stays_valid(write_spec):
+    spec = load_spec(write_spec("""
+        [study]
+        name = "disp"
+        replicates = 2000
+        [dispersions]
+        inertia_scale = { dist = "truncnorm", mean = 1.0, std = 0.1, low = 0.7, high = 1.3, per_axis = true }
+        """))
+    scales = np.array([r.params.inertia_scale for r in expand(spec)])
+    assert scales.min() > 0.7 and scales.max() < 1.3
+    # no pile-up at the bounds, as clipping would give
+    assert np.mean(scales > 1.29) < 0.001 and np.mean(scales < 0.71) < 0.001
+    # the three axes are drawn independently
+    assert abs(np.corrcoef(scales.T)[0, 1]) < 0.1
+    # and the inertia a rigid body can have: Jxx + Jyy >= Jzz with J = (1500, 1500, 2250)
+    J = scales * np.array([1500.0, 1500.0, 2250.0])
+    assert np.all(J[:, 0] + J[:, 1] >= J[:, 2])
+    # the x axis follows the truncated normal (rejection on the joint triangle rule barely touches it)
+    ks = stats.kstest(scales[:, 0], stats.truncnorm(-3, 3, loc=1.0, scale=0.1).cdf)
+    assert ks.pvalue > 0.001
+
+
+def test_adding_a_dispersion_moves_no_other_draw(write_spec):
+    one = write_spec("""
+        [study]
+        name = "d"
+        replicates = 5
+        [dispersions]
+        mass_scale = { dist = "uniform", low = 0.8, high = 1.2 }
+        """, "one")
+    two = write_spec("""
+        [study]
+        name = "d"
+        replicates = 5
+        [dispersions]
+        kp_z = { dist = "normal", mean = 0.64, std = 0.01 }
+        mass_scale = { dist = "uniform", low = 0.8, high = 1.2 }
+        """, "two")
+    m1 = [r.params.mass_scale for r in expand(load_spec(one))]
+    m2 = [r.params.mass_scale for r in expand(load_spec(two))]
+    assert m1 == m2
+
+
+def test_noise_free_cases_have_the_same_seed_so_noise_is_paired(tiny_spec):
+    runs = list(expand(load_spec(tiny_spec(replicates=2))))
+    by_case = {}
+    for r in runs:
+        by_case.setdefault(r.case_id, []).append(r.params.seed)
+    assert len({tuple(v) for v in by_case.values()}) == 1

@@ -1,0 +1,89 @@
+"""Killed, interrupted and distributed studies end with exactly the rows of a clean run."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from conftest import TINY, cli, sorted_rows
+from pipeline.commands.run import run_study
+from pipeline.store import Store
+
+RUNS = 4 * 400  # enough for several chunks of 500 rows
+
+
+def start(spec: Path, store: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store),
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_first_chunk(store: Store, proc: subprocess.Popen, timeout: float = 120) -> None:
+    end = time.monotonic() + timeout
+    while not store.part_files():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < end, "no chunk written in time"
+        time.sleep(0.02)
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    """A long-enough study and the rows of its uninterrupted run."""
+    root = tmp_path_factory.mktemp("clean")
+    spec = root / "spec.toml"
+    spec.write_text(TINY.format(replicates=RUNS // 4, duration=4.0))
+    run_study(spec, root / "store", quiet=True, say=lambda s: None)
+    return spec, sorted_rows(root / "store")
+
+
+def test_sigkill_mid_study_then_resume_gives_the_clean_rows(clean, tmp_path):
+    spec, expected = clean
+    store = Store(tmp_path / "s")
+    proc = start(spec, store.root)
+    wait_for_first_chunk(store, proc)
+    proc.kill()
+    proc.wait()
+    stored = len(pd.read_parquet(store.runs))
+    assert 0 < stored < RUNS
+    resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{stored} already stored" in resumed.stdout
+    pd.testing.assert_frame_equal(sorted_rows(store.root), expected)
+
+
+def test_sigint_stops_cleanly_keeping_finished_runs(clean, tmp_path):
+    spec, expected = clean
+    store = Store(tmp_path / "s")
+    proc = start(spec, store.root)
+    wait_for_first_chunk(store, proc)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert "interrupted" in err and "Traceback" not in err
+    rows = pd.read_parquet(store.runs)
+    assert 0 < len(rows) < RUNS and rows["run_id"].is_unique
+    assert not list(store.runs.glob(".*"))  # no half-written file left
+    assert cli("run", str(spec), "--store", str(store.root), "--quiet").returncode == 0
+    pd.testing.assert_frame_equal(sorted_rows(store.root), expected)
+
+
+def test_a_dask_cluster_gives_the_joblib_rows(tiny_spec, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    spec = tiny_spec(replicates=3)
+    run_study(spec, tmp_path / "joblib", quiet=True, say=lambda s: None)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        result = cli("run", str(spec), "--store", str(tmp_path / "dask"), "--backend", "dask",
+                     "--scheduler", cluster.scheduler_address, "--quiet")
+    assert result.returncode == 0, result.stderr
+    assert "dask cluster" in result.stdout
+    pd.testing.assert_frame_equal(sorted_rows(tmp_path / "dask"), sorted_rows(tmp_path / "joblib"))
+
+
+def test_dask_backend_needs_a_scheduler(tiny_spec):
+    result = cli("run", str(tiny_spec()), "--backend", "dask")
+    assert result.returncode == 2 and "--scheduler" in result.stderr

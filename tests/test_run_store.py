@@ -1,0 +1,137 @@
+"""Running studies into the store: reproducibility, errors as data, the frozen spec, lock, corruption."""
+
+import subprocess
+import sys
+import textwrap
+
+import pandas as pd
+import pytest
+
+from conftest import cli, sorted_rows
+from pipeline.cli import main
+from pipeline.commands.run import run_study
+from pipeline.commands.status import store_status
+from pipeline.store import Store, StoreBusy
+
+QUIET = {"quiet": True, "say": lambda s: None}
+
+
+def test_one_and_two_jobs_give_identical_rows(tiny_spec, tmp_path):
+    spec = tiny_spec(replicates=3)
+    run_study(spec, tmp_path / "one", jobs=1, **QUIET)
+    run_study(spec, tmp_path / "two", jobs=2, **QUIET)
+    a, b = sorted_rows(tmp_path / "one"), sorted_rows(tmp_path / "two")
+    assert len(a) == 12
+    pd.testing.assert_frame_equal(a, b)
+    assert set(a["status"]) == {"ok"}
+
+
+def test_a_second_run_on_a_finished_store_runs_nothing(tiny_spec, tmp_path, capsys):
+    spec = tiny_spec(replicates=2)
+    assert main(["run", str(spec), "--store", str(tmp_path / "s"), "--quiet"]) == 0
+    files = Store(tmp_path / "s").part_files()
+    assert main(["run", str(spec), "--store", str(tmp_path / "s"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "8 already stored, running 0" in out
+    assert "controller=linear, snr_db=inf" in out and "mse_z" in out
+    assert Store(tmp_path / "s").part_files() == files
+
+
+def test_a_run_that_raises_becomes_an_error_row(tiny_spec, tmp_path, monkeypatch):
+    import pipeline.execute.worker as worker
+
+    real = worker.simulate
+
+    def flaky(params, trace_hz=0):
+        if params.controller == "linear" and params.sensor_snr_db == 40.0:
+            raise FloatingPointError("boom in the linear noisy case")
+        return real(params, trace_hz)
+
+    monkeypatch.setattr(worker, "simulate", flaky)
+    run_study(tiny_spec(replicates=2), tmp_path / "s", jobs=1, **QUIET)  # one job runs in this process
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    errors = rows[rows["status"] == "error"]
+    assert len(rows) == 8 and len(errors) == 2
+    assert set(errors["error"]) == {"FloatingPointError: boom in the linear noisy case"}
+    assert errors["mse_z"].isna().all()
+    assert (rows.loc[rows["status"] == "ok", "error"].isna()).all()
+
+
+def test_a_changed_spec_is_refused_but_more_replicates_are_added(tiny_spec, write_spec, tmp_path, capsys):
+    store = tmp_path / "s"
+    run_study(tiny_spec(replicates=2), store, **QUIET)
+    frozen = (store / "study.toml").read_text()
+    changed = tiny_spec(replicates=2, duration=3.0, name="changed")
+    assert main(["run", str(changed), "--store", str(store), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "simulation.duration_s" in err and "frozen" in err and "--store" in err
+    assert (store / "study.toml").read_text() == frozen
+    assert len(pd.read_parquet(store / "runs")) == 8
+
+    more = tiny_spec(replicates=3, name="more")
+    assert main(["run", str(more), "--store", str(store), "--quiet"]) == 0
+    assert "spec adds 4 runs" in capsys.readouterr().out
+    assert len(pd.read_parquet(store / "runs")) == 12
+
+
+def test_a_second_run_on_a_locked_store_is_refused(tiny_spec, tmp_path):
+    spec = tiny_spec(replicates=1)
+    store = Store(tmp_path / "s")
+    with store.locked():
+        with pytest.raises(StoreBusy, match="in use by pid"):
+            run_study(spec, tmp_path / "s", **QUIET)
+        result = cli("run", str(spec), "--store", str(tmp_path / "s"))
+        assert result.returncode == 1 and "in use" in result.stderr
+    assert not store.part_files()
+
+
+def test_a_corrupt_chunk_is_reported_then_set_aside_and_redone(tiny_spec, tmp_path, capsys):
+    spec = tiny_spec(replicates=2)
+    store = Store(tmp_path / "s")
+    run_study(spec, store.root, **QUIET)
+    clean = sorted_rows(store.root)
+    part = store.part_files()[0]
+    part.write_bytes(part.read_bytes()[: part.stat().st_size // 2])  # truncated mid-file
+    counts = store_status(store.root)
+    assert counts["corrupt_files"] == 1 and counts["missing"] == 8
+    assert "corrupt chunk" in capsys.readouterr().out
+    run_study(spec, store.root, **QUIET)
+    assert store_status(store.root, say=lambda s: None)["corrupt_files"] == 0
+    pd.testing.assert_frame_equal(sorted_rows(store.root), clean)
+    assert list(store.runs.glob("_corrupt.*"))
+
+
+def test_pandas_reads_the_store_without_project_code(tiny_spec, tmp_path):
+    run_study(tiny_spec(replicates=2), tmp_path / "s", **QUIET)
+    code = textwrap.dedent(f"""
+        import sys, pandas as pd
+        rows = pd.read_parquet({str(tmp_path / 's' / 'runs')!r})
+        assert not any(m.startswith(("pipeline", "analysis")) for m in sys.modules), "project imported"
+        print(len(rows), sorted(set(rows["controller"])), rows["mse_z"].notna().all())
+        """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd="/",
+                         check=True).stdout
+    assert out.split() == ["8", "['linear',", "'weighted_geometric']", "True"]
+
+
+def test_store_columns_are_the_contract(tiny_spec, tmp_path):
+    run_study(tiny_spec(replicates=1), tmp_path / "s", **QUIET)
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    contract = ("run_id case_id replicate seed status t_end_s error controller snr_db sensor_snr_db "
+                "thruster_snr_db mass_scale inertia_scale_xx inertia_scale_yy inertia_scale_zz kp_xy "
+                "kd_xy kp_z kd_z kp_att kd_att kp_yaw kd_yaw weight mse_x mse_y mse_z max_tilt_deg "
+                "sat_frac fuel_kg max_err_m final_err_m wall_s").split()
+    assert set(contract) <= set(rows.columns)
+    assert rows["mass_scale"].between(0.9, 1.1).all() and rows["mass_scale"].nunique() == 1
+
+
+def test_replay_matches_and_writes_the_trace(tiny_spec, tmp_path):
+    run_study(tiny_spec(replicates=1), tmp_path / "s", **QUIET)
+    run_id = pd.read_parquet(tmp_path / "s" / "runs")["run_id"].iloc[2]
+    result = cli("replay", str(tmp_path / "s"), run_id)
+    assert result.returncode == 0, result.stderr
+    assert "matches the store bit for bit" in result.stdout
+    trace = pd.read_parquet(tmp_path / "s" / "traces" / f"{run_id}.parquet")
+    assert len(trace) == 2.0 * 20 and {"t", "z", "z_d", "thrust_7"} <= set(trace.columns)
+    unknown = cli("replay", str(tmp_path / "s"), "0123456789abcdef")
+    assert unknown.returncode == 2 and "is not a run of study" in unknown.stderr

@@ -1,0 +1,76 @@
+"""Bad specs are refused before anything runs: exit 2, the file and key named, nothing written."""
+
+import pytest
+
+from pipeline.cli import main
+
+HEAD = '[study]\nname = "bad"\nseed = 1\nreplicates = 2\n'
+
+BAD = [
+    # (spec text, the key the message must name, a word of what is allowed)
+    (HEAD + "[vehicle]\nmas_kg = 2000.0\n", "vehicle.mas_kg", "mass_kg"),
+    (HEAD + "[controler]\nkind = 'linear'\n", "controler", "controller"),
+    (HEAD + "[vehicle]\nmass_kg = 'heavy'\n", "vehicle.mass_kg", "number"),
+    (HEAD + "[vehicle]\nmass_kg = -5.0\n", "vehicle.mass_kg", "> 0"),
+    (HEAD + "[plant]\ninertia_scale = [1.0, 0.0, 1.0]\n", "plant.inertia_scale", "> 0"),
+    (HEAD + "[vehicle]\nthrust_min_n = 3200.0\n", "vehicle.thrust_min_n", "thrust_max_n"),
+    (HEAD + "[vehicle]\nmass_kg = nan\n", "vehicle.mass_kg", "nan"),
+    (HEAD + "[dispersions]\nmass_scale = { dist = 'normal', mean = 1.0, std = -0.1 }\n",
+     "dispersions.mass_scale.std", "> 0"),
+    (HEAD + "[dispersions]\nmass_scale = { dist = 'uniform', low = 1.2, high = 0.8 }\n",
+     "dispersions.mass_scale.low", "below high"),
+    (HEAD + "[simulation]\nattitude_hz = 7\n", "simulation.attitude_hz", "divide"),
+    (HEAD + "[simulation]\nposition_hz = 3\n", "simulation.position_hz", "divide"),
+    (HEAD + "[controller]\nkind = 'pid'\n", "controller.kind", "weighted_geometric"),
+    (HEAD + "[sweep]\ncontroller = ['linear', 'lqr']\n", "sweep.controller", "weighted_geometric"),
+    (HEAD + "[sweep]\nkp_xyz = [0.1, 0.2]\n", "sweep.kp_xyz", "kp_xy"),
+    (HEAD + "[sweep]\nkp_xy = []\n", "sweep.kp_xy", "empty"),
+    ('[study]\nname = "bad"\nreplicates = 0\n', "study.replicates", ">= 1"),
+    ('[study]\nname = "../escape"\nreplicates = 1\n', "study.name", "folder name"),
+    ('[study]\nname = "x/y"\nreplicates = 1\n', "study.name", "folder name"),
+    (HEAD + "[dispersions]\nmass_scale = { dist = 'gamma', shape = 2.0 }\n", "dispersions.mass_scale.dist",
+     "truncnorm"),
+    (HEAD + "[dispersions]\nmass_scale = { dist = 'uniform', low = -0.5, high = 1.0 }\n",
+     "dispersions.mass_scale", "truncnorm"),
+    (HEAD + "[sweep]\nmass_scale = [1.0, 1.1]\n[dispersions]\nmass_scale = { dist = 'uniform', low = 0.9, high = 1.1 }\n",
+     "dispersions.mass_scale", "also swept"),
+    (HEAD + "[sweep]\nsnr_db = [80.0, -inf]\n", "sweep.snr_db", "dB"),
+    (HEAD + "[requirements]\nmse_q_max = 1.0\n", "requirements.mse_q_max", "did you mean 'mse_z_max'"),
+    (HEAD + "[simulation]\ndynamics_hz = 5000.5\n", "simulation.dynamics_hz", "whole number"),
+    (HEAD + "[sweep]\nkp_xy = [0.1, 0.1]\n", "sweep.kp_xy", "twice"),
+    (HEAD + "[traces]\nreplicates = 1\nhz = 3\n", "traces.hz", "divide"),
+    (HEAD + "[plant]\ninertia_scale = [0.7, 0.7, 1.3]\n", "plant.inertia_scale", "triangle"),
+    (HEAD + "this is = not toml [\n", None, "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize("text,key,allowed", BAD, ids=[b[1] or "toml" for b in BAD])
+def test_bad_spec_exits_2_naming_file_and_key_and_writes_nothing(tmp_path, monkeypatch, capsys,
+                                                                 text, key, allowed):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(text)
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = main(["run", str(spec)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert str(spec) in err
+    if key:
+        assert key in err
+    assert allowed in err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no data/ folder, nothing
+
+
+def test_a_missing_spec_file_is_a_usage_error(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.toml")]) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_bad_command_line_exits_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run"])
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "x.toml", "--jobs", "0"])
+    assert exc.value.code == 2

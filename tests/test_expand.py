@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from pipeline.expand import expand
+from pipeline.expand.runs import expand
 from pipeline.expand.runs import replicate_seed
 from pipeline.spec import load_spec
 

@@ -8,7 +8,7 @@ from typing import Any, Callable
 import pandas as pd
 
 from pipeline.execute.runner import execute
-from pipeline.expand.runs import Run, case_label, expand
+from pipeline.expand.runs import case_label, cases, estimated_seconds, expand
 from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
 from pipeline.store.store import Store
 
@@ -32,7 +32,7 @@ def flatten(doc: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def check_frozen(store: Store, spec: Spec, runs: list[Run], say: Print) -> None:
+def check_frozen(store: Store, spec: Spec, say: Print) -> None:
     """Freeze the spec on first use; later, accept it only if it keeps every stored run's id."""
     new_doc = resolved_document(spec)
     if not store.exists():
@@ -43,7 +43,7 @@ def check_frozen(store: Store, spec: Spec, runs: list[Run], say: Print) -> None:
     if old_doc == new_doc:
         return
     old_ids = {r.run_id for r in expand(frozen)}
-    new_ids = {r.run_id for r in runs}
+    new_ids = {r.run_id for r in expand(spec)}
     changed = sorted(k for k in flatten(old_doc).keys() | flatten(new_doc).keys()
                      if flatten(old_doc).get(k) != flatten(new_doc).get(k))
     if not old_ids <= new_ids:
@@ -55,45 +55,47 @@ def check_frozen(store: Store, spec: Spec, runs: list[Run], say: Print) -> None:
     say(f"spec adds {len(new_ids - old_ids)} runs to the frozen study (changed: {', '.join(changed)})")
 
 
-def summary_table(runs: list[Run], rows: pd.DataFrame) -> pd.DataFrame:
+def summary_table(spec: Spec, rows: pd.DataFrame) -> pd.DataFrame:
     """Per case: runs stored, ok / diverged / error counts and mean MSE x, y, z."""
-    labels = {r.case_id: case_label(r.case) for r in runs}
+    labels = {case_id: case_label(case) for case_id, case in cases(spec)}
     rows = rows[rows["case_id"].isin(labels)]
     g = rows.groupby("case_id", sort=False)
-    out = pd.DataFrame({
-        "n": g.size(),
-        "ok": g["status"].apply(lambda s: int((s == "ok").sum())),
-        "diverged": g["status"].apply(lambda s: int((s == "diverged").sum())),
-        "error": g["status"].apply(lambda s: int((s == "error").sum())),
-        "mse_x": g["mse_x"].mean(), "mse_y": g["mse_y"].mean(), "mse_z": g["mse_z"].mean(),
-    })
-    order = list(dict.fromkeys(r.case_id for r in runs if r.case_id in out.index))
-    out = out.loc[order]
-    out.index = [labels[c] for c in out.index]
-    out.index.name = "case"
+    out = pd.DataFrame({"n": g.size()})
+    for status in ("ok", "diverged", "error"):
+        out[status] = g["status"].apply(lambda s, status=status: int((s == status).sum()))
+    for m in ("mse_x", "mse_y", "mse_z"):
+        out[m] = g[m].mean()
+    out = out.loc[[c for c in labels if c in out.index]]
+    out.index = pd.Index([labels[c] for c in out.index], name="case")
     return out
 
 
 def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: int = 2,
               backend: str = "loky", scheduler: str | None = None, quiet: bool = False,
               say: Print = print) -> Store:
-    """Run every missing run of the spec into its store and print the summary; return the store."""
+    """Run every missing run of the spec into its store and print the summary; return the store.
+
+    Runs are expanded as the workers take them, so memory does not grow with the study.
+    """
     spec = load_spec(spec_path)
     store = Store(store_dir or default_store(spec))
-    runs = list(expand(spec))
     with store.locked():
-        check_frozen(store, spec, runs, say)
+        check_frozen(store, spec, say)
         store.remove_temporaries()
         scan = store.scan()
         for path, why in scan.corrupt:
             say(f"corrupt chunk {path.name} ({why}): moved to {store.quarantine(path).name}; its runs are redone")
-        todo = [r for r in runs if r.run_id not in scan.run_ids]
+        total = spec.replicates * len(spec.case_values())
+        todo = total - len(scan.run_ids)  # a store holds only runs of its (frozen) spec
         where = f"the dask cluster at {scheduler}" if backend == "dask" else f"{jobs} worker(s)"
-        say(f"{spec.name}: {len(runs)} runs, {len(runs) - len(todo)} already stored, "
-            f"running {len(todo)} on {where}")
+        say(f"{spec.name}: {total} runs, {len(scan.run_ids)} already stored, running {todo} on {where}")
         if todo:
-            execute(todo, store, spec.trace_hz, jobs, backend, scheduler, quiet)
-    with pd.option_context("display.width", 160, "display.max_columns", 20, "display.float_format", "{:.4g}".format):
-        say(summary_table(runs, store.read_runs()).to_string())
+            missing = (r for r in expand(spec) if r.run_id not in scan.run_ids)
+            execute(missing, todo, estimated_seconds(spec) / total, store, spec.trace_hz, jobs, backend,
+                    scheduler, quiet)
+    with pd.option_context("display.width", 160, "display.max_columns", 20,
+                           "display.float_format", "{:.4g}".format):
+        rows = store.read_runs(["case_id", "status", "mse_x", "mse_y", "mse_z"])
+        say(summary_table(spec, rows).to_string())
     say(f"store: {store.root}")
     return store

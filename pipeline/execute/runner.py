@@ -7,17 +7,18 @@ the making.
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 import time
 from contextlib import ExitStack
-from typing import Iterator
+from typing import Iterable, Iterator
 
 from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
 from pipeline.execute.worker import Outcome, run_batch
-from pipeline.expand.runs import STEP_SECONDS, Run
+from pipeline.expand.run import Run
 from pipeline.store.columns import table
 from pipeline.store.store import Store
 
@@ -26,18 +27,17 @@ CHUNK_ROWS = 500  # rows per Parquet chunk at most
 CHUNK_SECONDS = 10.0  # and at least one chunk this often, so a kill loses little
 
 
-def batch_size(runs: list[Run], jobs: int) -> int:
+def batch_size(n_runs: int, run_seconds: float, jobs: int) -> int:
     """Runs per task: about BATCH_SECONDS of compute, yet at least four tasks per worker."""
-    steps = sum(r.params.duration_s * r.params.dynamics_hz for r in runs if r.params)
-    per_run = max(steps * STEP_SECONDS / max(len(runs), 1), 1e-6)
-    wanted = math.ceil(BATCH_SECONDS / per_run)
-    return max(1, min(wanted, len(runs) // (4 * jobs) or 1))
+    wanted = math.ceil(BATCH_SECONDS / max(run_seconds, 1e-6))
+    return max(1, min(wanted, n_runs // (4 * jobs) or 1))
 
 
-def batches(runs: list[Run], size: int) -> Iterator[list[Run]]:
-    """Consecutive slices of ``size`` runs."""
-    for i in range(0, len(runs), size):
-        yield runs[i:i + size]
+def batches(runs: Iterable[Run], size: int) -> Iterator[list[Run]]:
+    """Consecutive lists of ``size`` runs, taken from the iterable as they are needed."""
+    it = iter(runs)
+    while batch := list(itertools.islice(it, size)):
+        yield batch
 
 
 class ChunkWriter:
@@ -78,16 +78,14 @@ def backend_config(stack: ExitStack, backend: str, jobs: int, scheduler: str | N
         stack.enter_context(parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1))
 
 
-def execute(runs: list[Run], store: Store, trace_hz: int, jobs: int = 2, backend: str = "loky",
-            scheduler: str | None = None, quiet: bool = False) -> int:
-    """Run every run, writing rows (and kept traces) to the store; return the rows written.
-
-    On KeyboardInterrupt the finished rows are written before it propagates.
-    """
+def execute(runs: Iterable[Run], n_runs: int, run_seconds: float, store: Store, trace_hz: int,
+            jobs: int = 2, backend: str = "loky", scheduler: str | None = None, quiet: bool = False) -> int:
+    """Run ``n_runs`` runs (about ``run_seconds`` each), writing rows and kept traces to the store;
+    return the rows written. On KeyboardInterrupt the finished rows are written first."""
     writer = ChunkWriter(store)
-    size = batch_size(runs, jobs)
+    size = batch_size(n_runs, run_seconds, jobs)
     show = not quiet and sys.stderr.isatty()
-    with ExitStack() as stack, tqdm(total=len(runs), unit="run", disable=not show, smoothing=0.05) as bar:
+    with ExitStack() as stack, tqdm(total=n_runs, unit="run", disable=not show, smoothing=0.05) as bar:
         backend_config(stack, backend, jobs, scheduler)
         results = Parallel(return_as="generator_unordered")(
             delayed(run_batch)(b, trace_hz) for b in batches(runs, size))

@@ -7,7 +7,7 @@ import time
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
-from pipeline.expand.runs import Run
+from pipeline.expand.run import Run
 from pipeline.sim.simulate import RunResult, simulate
 from pipeline.store.columns import run_row
 

@@ -1,5 +1,1 @@
-"""Stage 2: expand a spec into seeded runs."""
-
-from pipeline.expand.runs import Run, case_label, estimated_seconds, expand
-
-__all__ = ["Run", "case_label", "estimated_seconds", "expand"]
+"""Stage 2: expand a spec into seeded runs (runs.py; the Run a worker gets is in run.py)."""

@@ -11,39 +11,18 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
-from dataclasses import asdict, dataclass
+from dataclasses import fields
 from typing import Any, Iterator
 
 import numpy as np
 
+from pipeline.expand.run import Run
 from pipeline.sim.params import ParamError, RunParams
 from pipeline.spec.dispersions import draw_all
 from pipeline.spec.load import Spec, case_params
 
 DRAW_TRIES = 100  # joint draws tried per replicate before a run is recorded as an error
 STEP_SECONDS = 1.45e-7  # one core's time per dynamics step (benchmarks/bench_sim.py)
-
-
-@dataclass(frozen=True)
-class Run:
-    """One seeded run of a study, ready to simulate."""
-
-    run_id: str
-    case_id: str
-    case: dict[str, Any]  # the swept values of its case
-    replicate: int
-    params: RunParams | None  # None when no valid dispersion draw was found
-    problem: str  # why params is None
-    keep_trace: bool
-
-    @property
-    def snr_db(self) -> float:
-        """The common SNR of sensors and thrusters, NaN when they differ."""
-        p = self.params
-        if p is None:
-            return math.nan
-        return p.sensor_snr_db if p.sensor_snr_db == p.thruster_snr_db else math.nan
 
 
 def digest(values: dict[str, Any], n: int) -> str:
@@ -71,15 +50,24 @@ def resolve(base: dict[str, Any], seed: int, spec: Spec) -> tuple[RunParams | No
     return None, f"no valid dispersion draw in {DRAW_TRIES} tries; last: {last}"
 
 
-def expand(spec: Spec) -> Iterator[Run]:
-    """Every run of the study, case by case, replicate by replicate."""
-    seeds = [replicate_seed(spec.seed, r) for r in range(spec.replicates)]
+def cases(spec: Spec) -> list[tuple[str, dict[str, Any]]]:
+    """(case id, swept values) of every case, in the spec's order."""
+    out = []
     for case in spec.case_values():
         base = case_params(spec.fixed, case)
-        case_id = digest({k: base[k] for k in sorted(base)} | {"_dispersions": repr(spec.dispersions)}, 12)
+        out.append((digest(base | {"_dispersions": repr(spec.dispersions)}, 12), case))
+    return out
+
+
+def expand(spec: Spec) -> Iterator[Run]:
+    """Every run of the study, case by case, replicate by replicate, made as it is asked for."""
+    seeds = [replicate_seed(spec.seed, r) for r in range(spec.replicates)]
+    for case_id, case in cases(spec):
+        base = case_params(spec.fixed, case)
         for r, seed in enumerate(seeds):
             params, problem = resolve(base, seed, spec)
-            identity = asdict(params) if params else {"case": case_id, "seed": seed, "problem": problem}
+            identity = ({f.name: getattr(params, f.name) for f in fields(params)} if params
+                        else {"case": case_id, "seed": seed, "problem": problem})
             yield Run(digest(identity, 16), case_id, case, r, params, problem,
                       keep_trace=r < spec.trace_replicates)
 

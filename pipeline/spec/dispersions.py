@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import zlib
 from dataclasses import dataclass
+from functools import cached_property
+from typing import Iterator
 
 import numpy as np
 from scipy import stats
@@ -24,8 +26,9 @@ class Dispersion:
     args: tuple[tuple[str, float], ...]  # (argument, value) in DISTRIBUTIONS order
     per_axis: bool = False
 
+    @cached_property
     def frozen(self) -> stats.rv_continuous:
-        """The scipy.stats distribution."""
+        """The scipy.stats distribution (made once: freezing costs more than a draw)."""
         a = dict(self.args)
         if self.dist == "uniform":
             return stats.uniform(a["low"], a["high"] - a["low"])
@@ -40,18 +43,16 @@ class Dispersion:
         return np.random.default_rng(np.random.SeedSequence(run_seed, spawn_key=(1, key)))
 
 
-def draw_all(dispersions: tuple[Dispersion, ...], run_seed: int, tries: int) -> list[dict[str, object]]:
-    """``tries`` successive joint draws for one replicate; the first valid one is used.
+def draw_all(dispersions: tuple[Dispersion, ...], run_seed: int, tries: int) -> Iterator[dict[str, object]]:
+    """Up to ``tries`` successive joint draws for one replicate, made as they are asked for.
 
-    Several draws let the caller condition on physical validity (e.g. an inertia
-    that a rigid body can have) by rejection: true truncation, never clipping.
+    The caller takes the first valid one, conditioning on physical validity (e.g. an
+    inertia that a rigid body can have) by rejection: true truncation, never clipping.
     """
     columns: dict[str, np.ndarray] = {}
     for d in dispersions:
         size = (tries, 3) if d.per_axis else (tries,)
-        columns[d.name] = d.frozen().rvs(size=size, random_state=d.stream(run_seed))
-    return [
-        {name: (tuple(float(v) for v in values[i]) if values.ndim == 2 else float(values[i]))
-         for name, values in columns.items()}
-        for i in range(tries)
-    ]
+        columns[d.name] = d.frozen.rvs(size=size, random_state=d.stream(run_seed))
+    for i in range(tries):
+        yield {name: (tuple(float(v) for v in values[i]) if values.ndim == 2 else float(values[i]))
+               for name, values in columns.items()}

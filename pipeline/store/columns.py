@@ -12,7 +12,7 @@ from typing import Any
 
 import pyarrow as pa
 
-from pipeline.expand.runs import Run
+from pipeline.expand.run import Run
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, RunParams
 from pipeline.sim.simulate import RunResult
 

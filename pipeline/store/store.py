@@ -126,17 +126,19 @@ class Store:
         atomic_write_table(pa.Table.from_pandas(trace.assign(run_id=run_id), preserve_index=False), path)
         return path
 
-    def read_runs(self) -> pd.DataFrame:
-        """All stored rows (what ``pd.read_parquet(store/'runs')`` gives)."""
+    def read_runs(self, columns: list[str] | None = None) -> pd.DataFrame:
+        """The stored rows (what ``pd.read_parquet(store/'runs')`` gives), or some of their columns."""
         if not self.part_files():
-            return SCHEMA.empty_table().to_pandas()
-        return pd.read_parquet(self.runs)
+            empty = SCHEMA.empty_table()
+            return (empty.select(columns) if columns else empty).to_pandas()
+        return pd.read_parquet(self.runs, columns=columns)
 
 
 def atomic_write_table(table: pa.Table, path: Path) -> None:
     """Write a Parquet file under a hidden temporary name, fsync it, rename it into place."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     pq.write_table(table, tmp)
+    pa.default_memory_pool().release_unused()  # keep a long study's memory flat
     with open(tmp, "rb") as f:
         os.fsync(f.fileno())
     os.replace(tmp, path)

@@ -1,0 +1,87 @@
+"""The linearised sampled-data loops of MODEL.md, broken at the plant input.
+
+Each loop is ``Loop(A, B, K, T)``: the plant sampled with a zero-order hold,
+x+ = A x + B u, and the static feedback u = -K x of the controller. The loop
+transfer at the plant input is L(z) = K (zI - A)^-1 B and the closed loop is
+A - B K. About hover the three controllers linearise to the same loops
+(e_R ~ angle error, w x Jw is second order), so the loops depend on the true
+plant, the nominal model, the gains and the rates only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+LOOPS = ("roll", "pitch", "yaw", "z", "x", "y")
+
+
+@dataclass(frozen=True)
+class Loop:
+    """x+ = A x + B u, u = -K x, sampled every T seconds."""
+
+    A: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    T: float
+
+    def closed(self, gain: float = 1.0) -> np.ndarray:
+        """The closed-loop matrix with the loop gain scaled by ``gain``."""
+        return self.A - gain * self.B @ self.K
+
+
+def zoh(Ac: np.ndarray, Bc: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation (Van Loan's block exponential)."""
+    n, m = Bc.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = Ac, Bc
+    E = expm(M * T)
+    return E[:n, :n], E[:n, n:]
+
+
+def double_integrator(gain: float, kp: float, kd: float, T: float) -> Loop:
+    """PD on (angle, rate) of the plant gain / s^2 at period T: the attitude and vertical loops."""
+    A = np.array([[1.0, T], [0.0, 1.0]])
+    B = gain * np.array([[T * T / 2.0], [T]])
+    return Loop(A, B, np.array([[kp, kd]]), T)
+
+
+def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: float,
+            kp_xy: float, kd_xy: float, gravity: float, T_inner: float, T_outer: float) -> Loop:
+    """Lateral position at the outer rate, in series with the closed inner attitude loop.
+
+    The state (x, v, angle, rate) is sampled at the inner rate with the attitude command held;
+    the inner PD closes it, and holding the angle target for T_outer / T_inner inner samples
+    lifts it exactly: A2 = A^n, B2 = sum_{j<n} A^j B. The outer PD commands angle = acc / g.
+    """
+    Ac = np.zeros((4, 4))
+    Ac[0, 1], Ac[1, 2], Ac[2, 3] = 1.0, accel_per_rad, 1.0
+    Bc = np.array([[0.0], [0.0], [0.0], [attitude_gain]])
+    Ad, Bd = zoh(Ac, Bc, T_inner)
+    K_inner = np.array([[0.0, 0.0, kp_att, kd_att]])
+    A_in = Ad - Bd @ K_inner
+    B_in = Bd * kp_att  # angle target -> attitude command
+    n = int(round(T_outer / T_inner))
+    A2 = np.linalg.matrix_power(A_in, n)
+    B2 = sum(np.linalg.matrix_power(A_in, j) @ B_in for j in range(n))
+    K_outer = np.array([[kp_xy / gravity, kd_xy / gravity, 0.0, 0.0]])
+    return Loop(A2, B2, K_outer, T_outer)
+
+
+def run_loops(p: dict[str, float]) -> dict[str, Loop]:
+    """The six loops of one run from its stored columns (nominal values, scales, gains, rates)."""
+    j_ratio = [1.0 / p["inertia_scale_xx"], 1.0 / p["inertia_scale_yy"], 1.0 / p["inertia_scale_zz"]]
+    m_ratio = 1.0 / p["mass_scale"]
+    T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]
+    g = p["gravity_m_s2"]
+    return {
+        "roll": double_integrator(j_ratio[0], p["kp_att"], p["kd_att"], T_att),
+        "pitch": double_integrator(j_ratio[1], p["kp_att"], p["kd_att"], T_att),
+        "yaw": double_integrator(j_ratio[2], p["kp_yaw"], p["kd_yaw"], T_att),
+        "z": double_integrator(m_ratio, p["kp_z"], p["kd_z"], T_pos),
+        # x moves with pitch (x'' = g theta), y with roll (y'' = -g phi, phi_d = -y''/g): same loop
+        "x": lateral(j_ratio[1], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos),
+        "y": lateral(j_ratio[0], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos),
+    }

@@ -1,0 +1,139 @@
+"""Pipeline overhead, parallel speed-up, memory and the main study's wall time. Run by hand:
+
+    python benchmarks/bench_pipeline.py            # everything (about 4 minutes)
+    python benchmarks/bench_pipeline.py --no-snr   # without the 2-minute studies/snr.toml run
+
+Prints: overhead per run (expand + dispatch + store) against compute, 1-job
+vs 2-job throughput with warm workers (target >= 1.8x) and the one-off
+start-up, the parent's memory through a 10,000-run study (flat = no growth),
+and the wall time of studies/snr.toml (target <= 150 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import psutil
+
+from pipeline.commands.run import run_study
+
+from pipeline.expand.runs import expand
+from pipeline.spec import load_spec
+
+REPO = Path(__file__).resolve().parents[1]
+SPEC = """
+[study]
+name = "bench"
+seed = 5
+replicates = {replicates}
+[simulation]
+duration_s = {duration}
+[sweep]
+controller = ["linear", "geometric", "weighted_geometric"]
+kp_z = [0.64, 0.5]
+[dispersions]
+mass_scale = {{ dist = "uniform", low = 0.9, high = 1.1 }}
+[noise]
+snr_db = 60.0
+"""
+def spec_file(folder: Path, replicates: int, duration: float) -> Path:
+    """A study of 6 cases (3 controllers x 2 kp_z) x ``replicates`` runs of ``duration`` s."""
+    path = folder / f"bench-{replicates}-{duration}.toml"
+    path.write_text(SPEC.format(replicates=replicates, duration=duration))
+    return path
+
+
+def timed_run(spec: Path, store: Path, jobs: int) -> float:
+    """Wall seconds of `pipeline run` in a fresh process (worker start-up included)."""
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store),
+                    "--jobs", str(jobs), "--quiet"], check=True, capture_output=True)
+    return time.perf_counter() - t
+
+
+def overhead(folder: Path) -> None:
+    """Expand cost per run, and (warm workers) wall x jobs against the runs' own compute."""
+    spec = spec_file(folder, 100, 20.0)
+    t = time.perf_counter()
+    runs = list(expand(load_spec(spec)))
+    expand_s = (time.perf_counter() - t) / len(runs)
+    in_process_wall(spec_file(folder, 2, 1.0), folder / "warm", 2)
+    wall = in_process_wall(spec, folder / "overhead", 2)
+    compute = pd.read_parquet(folder / "overhead" / "runs")["wall_s"].sum()
+    extra = 2 * wall - compute
+    print(f"overhead: {len(runs)} runs of 20 s; expand {expand_s * 1e3:.3f} ms/run; compute {compute:.1f} s, "
+          f"wall x 2 workers {2 * wall:.1f} s -> expand + dispatch + store {extra / len(runs) * 1e3:.2f} ms/run "
+          f"({extra / compute:.1%} of compute)")
+
+
+def in_process_wall(spec: Path, store: Path, jobs: int) -> float:
+    """Wall seconds of run_study in this process (loky's workers stay warm between calls)."""
+    t = time.perf_counter()
+    run_study(spec, store, jobs=jobs, quiet=True, say=lambda s: None)
+    return time.perf_counter() - t
+
+
+def speedup(folder: Path) -> None:
+    """Steady-state throughput of 2 warm workers over 1, and the one-off start-up of a fresh process."""
+    warm = spec_file(folder, 2, 1.0)
+    spec = spec_file(folder, 40, 100.0)
+    n = 6 * 40
+    rates = {}
+    for jobs in (1, 2):
+        in_process_wall(warm, folder / f"warm{jobs}", jobs)
+        rates[jobs] = n / in_process_wall(spec, folder / f"jobs{jobs}", jobs)
+    print(f"throughput ({n} runs of 100 s, warm workers): 1 job {rates[1]:.2f} runs/s, "
+          f"2 jobs {rates[2]:.2f} runs/s -> {rates[2] / rates[1]:.2f}x (target >= 1.8x)")
+    cold = timed_run(warm, folder / "cold", 2)
+    print(f"one-off start-up: a fresh `pipeline run` of 12 one-second runs takes {cold:.1f} s "
+          "(interpreter, imports, two workers loading the compiled kernel)")
+
+
+def memory(folder: Path) -> None:
+    """Resident memory of the parent, sampled through a 10,000-run study of 1 s runs."""
+    spec = spec_file(folder, 1667, 1.0)
+    process, samples, done = psutil.Process(), [], threading.Event()
+
+    def sample() -> None:
+        while not done.is_set():
+            samples.append(process.memory_info().rss / 2**20)
+            time.sleep(0.2)
+
+    thread = threading.Thread(target=sample)
+    thread.start()
+    in_process_wall(spec, folder / "memory", 2)
+    done.set()
+    thread.join()
+    at = {f: samples[int(f * (len(samples) - 1))] for f in (0.2, 0.5, 1.0)}
+    print("parent memory through 10,002 runs: " + ", ".join(f"{int(f * 100)}% {mb:.0f} MB" for f, mb in at.items())
+          + f" -> growth from 20% to the end {at[1.0] - at[0.2]:+.0f} MB (flat = 0)")
+
+
+def snr_wall(folder: Path) -> None:
+    """Wall time of the main study on two workers."""
+    wall = timed_run(REPO / "studies" / "snr.toml", folder / "snr", 2)
+    print(f"studies/snr.toml: 2400 runs in {wall:.0f} s on 2 workers (target <= 150 s)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-snr", action="store_true", help="skip the studies/snr.toml wall time")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        overhead(folder)
+        speedup(folder)
+        memory(folder)
+        if not args.no_snr:
+            snr_wall(folder)
+
+
+if __name__ == "__main__":
+    main()

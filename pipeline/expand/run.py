@@ -1,0 +1,30 @@
+"""One seeded run of a study, as the workers receive it (kept free of the spec's heavy imports)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from pipeline.sim.params import RunParams
+
+
+@dataclass(frozen=True)
+class Run:
+    """One seeded run of a study, ready to simulate."""
+
+    run_id: str
+    case_id: str
+    case: dict[str, Any]  # the swept values of its case
+    replicate: int
+    params: RunParams | None  # None when no valid dispersion draw was found
+    problem: str  # why params is None
+    keep_trace: bool
+
+    @property
+    def snr_db(self) -> float:
+        """The common SNR of sensors and thrusters, NaN when they differ."""
+        p = self.params
+        if p is None:
+            return math.nan
+        return p.sensor_snr_db if p.sensor_snr_db == p.thruster_snr_db else math.nan

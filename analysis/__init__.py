@@ -1,0 +1,1 @@
+"""Statistics, stability margins, tables, figures and the report of a result store."""

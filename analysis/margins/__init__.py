@@ -1,0 +1,1 @@
+"""Linearised stability margins of every run (python-control)."""

@@ -1,0 +1,82 @@
+"""Stability margins of one sampled-data loop, with python-control and a spectral-radius check.
+
+python-control's ``stability_margins`` misses the gain margin of these loops
+(a double pole at z = 1 and the phase crossing at the Nyquist frequency,
+z = -1): it returns ~1e-10 or inf. The gain margin reported here is therefore
+found by bisection on a gain factor g applied to the loop, as the g at which
+the closed loop's spectral radius reaches 1; the library's value is kept
+beside it (``gm_db_control``). Phase margin and gain crossover come from the
+library. The disk margin is computed only for a stable closed loop, on a
+frequency grid that reaches pi/T.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import control
+import numpy as np
+
+from analysis.margins.loops import Loop
+
+GAIN_CEILING = 1e4  # above this factor the gain margin is reported as inf
+DISK_GRID = 128  # frequencies of the disk-margin grid (log-spaced, up to pi/T)
+
+
+def spectral_radius(A: np.ndarray) -> float:
+    """The largest eigenvalue magnitude: the closed loop is stable when it is below 1."""
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def gain_margin(loop: Loop) -> tuple[float, float]:
+    """(factor, phase-crossover rad/s) at which the closed loop's spectral radius crosses 1.
+
+    A stable loop gives the factor > 1 that destabilises it (inf if none up to
+    GAIN_CEILING); an unstable loop gives the factor < 1 that would stabilise it
+    (0 if none), so its gain margin in dB is negative.
+    """
+    stable = spectral_radius(loop.closed()) < 1.0
+    grid = np.geomspace(1.0, GAIN_CEILING if stable else 1.0 / GAIN_CEILING, 80)
+    flip = next((i for i in range(1, len(grid)) if (spectral_radius(loop.closed(grid[i])) < 1.0) != stable),
+                None)
+    if flip is None:
+        return (math.inf if stable else 0.0), math.nan
+    lo, hi = grid[flip - 1], grid[flip]  # same side as g = 1, other side
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        if (spectral_radius(loop.closed(mid)) < 1.0) == stable:
+            lo = mid
+        else:
+            hi = mid
+    g = math.sqrt(lo * hi)
+    eig = np.linalg.eigvals(loop.closed(g))
+    crossing = eig[np.argmin(np.abs(np.abs(eig) - 1.0))]
+    return g, abs(float(np.angle(crossing))) / loop.T
+
+
+def loop_margins(loop: Loop) -> dict[str, float | bool]:
+    """gm_db, pm_deg, crossovers, delay and disk margins and stability of one loop."""
+    L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)
+    stable = spectral_radius(loop.closed()) < 1.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the library warns on the very cases it gets wrong
+        gm_lib, pm, _, _, wgc, _ = control.stability_margins(L)
+    factor, wpc = gain_margin(loop)
+    pm = float(pm) if np.isfinite(pm) else math.nan
+    wgc = float(wgc) if np.isfinite(wgc) and wgc > 0 else math.nan
+    delay = math.radians(pm) / wgc if stable and pm > 0 and np.isfinite(wgc) else math.nan
+    disk = math.nan
+    if stable:
+        omega = np.geomspace(1e-3 * math.pi / loop.T, math.pi / loop.T, DISK_GRID)
+        disk = float(control.disk_margins(L, omega)[0])
+    return {
+        "gm_db": 20.0 * math.log10(factor) if factor > 0 else -math.inf,
+        "gm_db_control": 20.0 * math.log10(gm_lib) if np.isfinite(gm_lib) and gm_lib > 0 else math.inf,
+        "pm_deg": pm,
+        "wgc_rad_s": wgc,
+        "wpc_rad_s": wpc,
+        "delay_margin_s": delay,
+        "disk_margin": disk,
+        "stable": bool(stable),
+    }

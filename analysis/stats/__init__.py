@@ -1,0 +1,1 @@
+"""Statistics of a result store: intervals, per-case summaries, paired comparisons, drivers."""

@@ -1,0 +1,29 @@
+"""Driving parameters: Spearman rank correlation of each varied parameter with each metric."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from analysis.stats.intervals import spearman_interval
+from analysis.stats.summary import METRICS
+
+
+def drivers(runs: pd.DataFrame, parameters: list[str], group: str | None = "controller",
+            metrics: tuple[str, ...] = METRICS) -> pd.DataFrame:
+    """Per group, parameter and metric: rho with its interval, sorted by |rho| (largest first).
+    Computed over the runs that ended ok; a parameter that does not vary in a group is skipped."""
+    ok = runs[runs["status"] == "ok"]
+    groups = ok.groupby(group, sort=False) if group and group in ok else [("all", ok)]
+    rows = []
+    for key, g in groups:
+        for p in parameters:
+            if p not in g or g[p].nunique() < 2:
+                continue
+            for m in metrics:
+                rho, lo, hi, pv = spearman_interval(g[p].to_numpy(float), g[m].to_numpy(float))
+                rows.append({"group": key, "parameter": p, "metric": m, "n": len(g), "rho": rho,
+                             "rho_lo": lo, "rho_hi": hi, "p_value": pv})
+    out = pd.DataFrame(rows)
+    if out.empty:
+        return out
+    return out.assign(abs_rho=out["rho"].abs()).sort_values("abs_rho", ascending=False).drop(columns="abs_rho")

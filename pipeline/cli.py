@@ -36,6 +36,16 @@ def parser() -> argparse.ArgumentParser:
                         description="Count the runs of STORE by state and report unreadable chunks.")
     st.add_argument("store", metavar="STORE")
 
+    an = sub.add_parser("analyze", help="statistical tables and stability margins",
+                        description="Write STORE/analysis/summary.csv, margins.parquet and the other tables.")
+    an.add_argument("store", metavar="STORE")
+    an.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
+
+    rep = sub.add_parser("report", help="figures and a readable report",
+                         description="Analyze STORE, draw its figures and write STORE/analysis/report.md.")
+    rep.add_argument("store", metavar="STORE")
+    rep.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
+
     rp = sub.add_parser("replay", help="re-simulate one run, check it, keep its trace",
                         description="Fly RUN_ID of STORE again, check its metrics bit for bit against the "
                                     "stored row and write its trace to STORE/traces/.")
@@ -73,6 +83,16 @@ def dispatch(args: argparse.Namespace) -> int:
         from pipeline.commands.status import store_status
 
         store_status(args.store)
+        return 0
+    if args.command == "analyze":
+        from pipeline.commands.analyze import analyze_store
+
+        analyze_store(args.store, args.jobs)
+        return 0
+    if args.command == "report":
+        from pipeline.commands.report import report_store
+
+        report_store(args.store, args.jobs)
         return 0
     from pipeline.commands.replay import replay_run
 

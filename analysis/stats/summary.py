@@ -59,9 +59,16 @@ def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str
     return row
 
 
-def summary(runs: pd.DataFrame, case_cols: list[str], requirements: dict[str, float]) -> pd.DataFrame:
-    """The summary table: one row per case, the swept parameters as its first columns."""
+def summary(runs: pd.DataFrame, case_cols: list[str], requirements: dict[str, float],
+            sweep: dict[str, list] | None = None) -> pd.DataFrame:
+    """The summary table: one row per case, the swept parameters as its first columns, in the
+    order of the spec's sweep lists when ``sweep`` is given."""
     keys = case_cols or ["case_id"]
     rows = [{**dict(zip(keys, key if isinstance(key, tuple) else (key,))), **case_summary(g, requirements)}
             for key, g in runs.groupby(keys, sort=False, dropna=False)]
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    if sweep and not out.empty:
+        rank = {k: {v: i for i, v in enumerate(vals)} for k, vals in sweep.items() if k in out}
+        order = out[list(rank)].apply(lambda col: col.map(rank[col.name]))
+        out = out.iloc[np.lexsort([order[k].to_numpy() for k in reversed(list(rank))])].reset_index(drop=True)
+    return out

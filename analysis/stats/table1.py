@@ -62,8 +62,9 @@ def notes(t: pd.DataFrame) -> list[str]:
                f"weighted controller's (paper 57x).")
     worse = [c for c in z if cell(t, c, "SNR 80 dB", "mse_z") > z[c]]
     rel = max(cell(t, c, "SNR 80 dB", "mse_z") / z[c] for c in z)
-    out.append(f"Noise degrades all three ({'agrees' if len(worse) == 3 else 'differs'} in sign): at "
-               f"SNR 80 dB the vertical MSE grows by at most {rel:.3g}x here, against 4x to 300x in the "
+    out.append(f"Noise degrades all three: the direction {'agrees' if len(worse) == 3 else 'differs'} "
+               f"({len(worse)} of 3 grow), the size differs: at SNR 80 dB the vertical MSE grows by at most "
+               f"{(rel - 1) * 100:.2g}% here, against 4x to 300x in the "
                "paper. With sigma = rms(signal) 10^(-SNR/20), 80 dB is 1e-4 of the signal (about 1 mm of "
                "position noise, 0.1 N of thrust noise): too little to matter. The paper's growth implies a "
                "far larger noise, so its SNR must be defined otherwise (it gives no definition); see the "

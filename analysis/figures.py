@@ -1,0 +1,172 @@
+"""Figures of a store's analysis (matplotlib, Agg, PNG): analogues of the paper's Figs. 3-5 and more.
+
+Each function draws one figure into ``folder`` and returns its path, or None
+when the store lacks what the figure needs.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from analysis.load import traces  # noqa: E402
+from analysis.tables import Analysis  # noqa: E402
+
+CONTROLLERS = ("linear", "geometric", "weighted_geometric")
+COLORS = {"linear": "tab:blue", "geometric": "tab:orange", "weighted_geometric": "tab:green"}
+
+
+def save(fig: plt.Figure, path: Path) -> Path:
+    """Write and close a figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def nearest(values: pd.Series, target: float) -> float:
+    """The value of a swept column closest to ``target``."""
+    u = np.unique(values.to_numpy(float))
+    return float(u[np.argmin(np.abs(u - target))])
+
+
+def gains_mse(a: Analysis, folder: Path) -> Path | None:
+    """Fig. 3: MSE x against Kp_xy (at Kd_xy ~ 0.72) and Kd_xy (at Kp_xy ~ 0.16), 95% bands."""
+    s = a.summary
+    if not {"kp_xy", "kd_xy", "controller"} <= set(s.columns):
+        return None
+    fig, axes = plt.subplots(2, 1, figsize=(7, 7))
+    for ax, (sweep, fixed, target) in zip(axes, (("kp_xy", "kd_xy", 0.72), ("kd_xy", "kp_xy", 0.16))):
+        at = nearest(s[fixed], target)
+        for c in CONTROLLERS:
+            d = s[(s["controller"] == c) & (s[fixed] == at)].sort_values(sweep)
+            ax.plot(d[sweep], d["mse_x_mean"], "o-", color=COLORS[c], label=c)
+            ax.fill_between(d[sweep], d["mse_x_mean_lo"], d["mse_x_mean_hi"], color=COLORS[c], alpha=0.25)
+        ax.set(xscale="log", yscale="log", xlabel=sweep, ylabel="MSE x (m^2), runs that ended ok",
+               title=f"{sweep} swept at {fixed} = {at:g}")
+        ax.legend(fontsize=8)
+    return save(fig, folder / "fig3_gains_mse.png")
+
+
+def stability_map(a: Analysis, folder: Path) -> Path | None:
+    """Divergence over the Kp_xy x Kd_xy grid per controller, with the margins' predicted boundary."""
+    b = a.boundary
+    if b.empty:
+        return None
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
+    for ax, c in zip(axes, CONTROLLERS):
+        d = b[b["controller"] == c]
+        grid = d.pivot(index="kd_xy", columns="kp_xy", values="diverged")
+        pred = d.pivot(index="kd_xy", columns="kp_xy", values="predicted_stable")
+        im = ax.imshow(grid.to_numpy(), origin="lower", cmap="Reds", vmin=0, vmax=1, aspect="auto")
+        for (i, j), ok in np.ndenumerate(pred.to_numpy()):
+            ax.text(j, i, "" if ok else "x", ha="center", va="center", fontsize=9)
+        ax.set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns], rotation=45)
+        ax.set_yticks(range(len(grid.index)), [f"{v:g}" for v in grid.index])
+        ax.set(title=c, xlabel="kp_xy")
+    axes[0].set_ylabel("kd_xy")
+    fig.colorbar(im, ax=axes, label="fraction diverged; x = margins predict unstable", shrink=0.8)
+    fig.savefig(folder / "stability_map.png", dpi=110)
+    plt.close(fig)
+    return folder / "stability_map.png"
+
+
+def kept_trace(a: Analysis, store: Path, controller: str, noisiest: bool) -> pd.DataFrame:
+    """The trace of replicate 0 of a controller at no noise (or at the lowest SNR with a trace)."""
+    runs = a.runs[(a.runs["controller"] == controller) & (a.runs["replicate"] == 0)]
+    if "snr_db" in runs and runs["snr_db"].notna().any():
+        runs = runs.sort_values("snr_db", ascending=noisiest)
+    for run_id in runs["run_id"]:
+        t = traces(store, [run_id])
+        if len(t) > 1:
+            return t.assign(snr_db=float(runs.loc[runs["run_id"] == run_id, "snr_db"].iloc[0]))
+    return pd.DataFrame()
+
+
+def altitude_traces(a: Analysis, store: Path, folder: Path) -> Path | None:
+    """Fig. 4: z(t) of each controller on the noise-free circle."""
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    drawn = False
+    for c in CONTROLLERS:
+        t = kept_trace(a, store, c, noisiest=False)
+        if not t.empty:
+            ax.plot(t["t"], t["z"], color=COLORS[c], label=f"{c} (SNR {t['snr_db'].iloc[0]:g} dB)")
+            drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.plot(t["t"], t["z_d"], "k--", lw=1, label="desired")
+    ax.set(xlabel="t (s)", ylabel="z (m)", title="Altitude on the circle (velocity jump at t = 0)")
+    ax.legend(fontsize=8)
+    return save(fig, folder / "fig4_altitude.png")
+
+
+def noisy_trajectory(a: Analysis, store: Path, folder: Path) -> Path | None:
+    """Fig. 5: the weighted geometric controller's path at the lowest SNR kept, against the circle."""
+    t = kept_trace(a, store, "weighted_geometric", noisiest=True)
+    if t.empty:
+        return None
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.plot(t["x_d"], t["y_d"], "k--", lw=1, label="desired")
+    ax.plot(t["x"], t["y"], color=COLORS["weighted_geometric"], lw=1, label="flown")
+    ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal",
+           title=f"Weighted geometric, SNR {t['snr_db'].iloc[0]:g} dB")
+    ax.legend(fontsize=8)
+    return save(fig, folder / "fig5_trajectory.png")
+
+
+def mse_by_snr(a: Analysis, folder: Path) -> Path | None:
+    """Distributions of MSE z per SNR and controller (box plots, log scale)."""
+    r = a.runs[a.runs["status"] == "ok"]
+    if "snr_db" not in a.case_cols:
+        return None
+    levels = sorted(r["snr_db"].unique(), key=lambda v: -v)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    width = 0.25
+    for k, c in enumerate(CONTROLLERS):
+        data = [r[(r["controller"] == c) & (r["snr_db"] == s)]["mse_z"].to_numpy() for s in levels]
+        pos = np.arange(len(levels)) + (k - 1) * width
+        bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=False)
+        for box in bp["boxes"]:
+            box.set_facecolor(COLORS[c])
+        ax.plot([], [], color=COLORS[c], lw=6, label=c)
+    ax.set_xticks(range(len(levels)), ["none" if math.isinf(s) else f"{s:g}" for s in levels])
+    ax.set(yscale="log", xlabel="SNR (dB)", ylabel="MSE z (m^2)", title="Vertical error against noise")
+    ax.legend(fontsize=8)
+    return save(fig, folder / "mse_by_snr.png")
+
+
+def margins_scatter(a: Analysis, folder: Path) -> Path | None:
+    """Each run's lateral and vertical phase margin against its MSE, diverged runs marked."""
+    m = a.margins
+    if m.empty:
+        return None
+    joined = m.merge(a.runs[["run_id", "status", "mse_x", "mse_z", "controller"]], on="run_id")
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, (loop, metric) in zip(axes, (("x", "mse_x"), ("z", "mse_z"))):
+        d = joined[joined["loop"] == loop]
+        for c in CONTROLLERS:
+            e = d[(d["controller"] == c) & (d["status"] == "ok")]
+            ax.scatter(e["pm_deg"], e[metric], s=6, alpha=0.5, color=COLORS[c], label=c)
+        div = d[d["status"] == "diverged"]
+        ax.scatter(div["pm_deg"], np.full(len(div), np.nanmax(d[metric]) if len(d) else 1), marker="x",
+                   color="red", s=12, label="diverged (at top)")
+        ax.axvline(a.requirements.get("pm_deg_min", 30.0), color="k", lw=0.8, ls=":")
+        ax.set(xlabel=f"{loop} loop phase margin (deg)", ylabel=metric, yscale="log")
+        ax.legend(fontsize=7)
+    return save(fig, folder / "margins_scatter.png")
+
+
+def all_figures(a: Analysis, store: Path, folder: Path) -> list[Path]:
+    """Every figure that applies to the store."""
+    folder.mkdir(parents=True, exist_ok=True)
+    made = [gains_mse(a, folder), stability_map(a, folder), altitude_traces(a, store, folder),
+            noisy_trajectory(a, store, folder), mse_by_snr(a, folder), margins_scatter(a, folder)]
+    return [p for p in made if p is not None]

@@ -1,0 +1,138 @@
+"""analysis/report.md: the tables and figures of a store, readable on its own."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.tables import Analysis
+
+
+def fmt(v: object) -> str:
+    """A table cell: 4 significant digits for floats, 'none' for an infinite SNR."""
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return f"{v:.4g}"
+    return str(v)
+
+
+def md(df: pd.DataFrame) -> str:
+    """A DataFrame as a markdown table (tabulate)."""
+    return df.map(fmt).to_markdown(index=False) if not df.empty else "(none)"
+
+
+def with_interval(df: pd.DataFrame, col: str, lo: str, hi: str, name: str) -> pd.Series:
+    """'mean [lo, hi]' strings."""
+    return pd.Series([f"{fmt(m)} [{fmt(a)}, {fmt(b)}]" for m, a, b in zip(df[col], df[lo], df[hi])],
+                     index=df.index, name=name)
+
+
+def summary_section(a: Analysis) -> list[str]:
+    """Outcomes and errors per case, failure probabilities with exact intervals."""
+    s = a.summary
+    t = s[a.case_cols or ["case_id"]].copy()
+    t["n"], t["ok"], t["diverged"] = s["n"], s["n_ok"], s["n_diverged"]
+    for m in ("mse_x", "mse_z", "max_tilt_deg"):
+        t[f"{m} mean [95% t CI]"] = with_interval(s, f"{m}_mean", f"{m}_mean_lo", f"{m}_mean_hi", m)
+    t["P(fail) [95% exact]"] = with_interval(s, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
+    t["success >= (95%, one-sided)"] = s["success_lower_95"].map(fmt)
+    req = ", ".join(f"{k} = {v:g}" for k, v in a.requirements.items() if not k.startswith(("gm_", "pm_")))
+    need = int(s["runs_for_99.73_90"].iloc[0]) if "runs_for_99.73_90" in s else 0
+    claims = int(s["claim_99.73_90"].sum()) if "claim_99.73_90" in s else 0
+    return ["## Outcomes per case", "",
+            f"A run fails when it does not end `ok` or breaks a requirement ({req}). Metric means are over "
+            "the runs that ended ok, with 95% Student-t intervals; probabilities carry exact "
+            f"Clopper-Pearson intervals. A zero-failure claim of 99.73% success at 90% confidence needs "
+            f"{need} runs without a failure; {claims} of {len(s)} cases make it.", "", md(t), ""]
+
+
+def table1_section(a: Analysis) -> list[str]:
+    """The paper's Table 1 beside ours, with the generated notes."""
+    if a.table1.empty:
+        return []
+    t1 = a.table1
+    t = t1[["controller", "noise", "n"]].copy()
+    for axis in "xyz":
+        m = f"mse_{axis}"
+        t[f"MSE {axis} [95% CI]"] = with_interval(t1, m, f"{m}_lo", f"{m}_hi", m)
+        t[f"paper {axis}"] = t1[f"paper_{m}"]
+    return ["## Table 1 reproduction (MSE, m^2)", "", md(t), "", *[f"- {n}" for n in a.table1_notes], ""]
+
+
+def paired_section(a: Analysis) -> list[str]:
+    """Controller against controller, paired per replicate (common random numbers)."""
+    p = a.paired
+    if p.empty:
+        return []
+    p = p[p["metric"] == "mse_z"]
+    lines = ["## Paired comparisons (MSE z, same replicate = same draw and noise)", ""]
+    others = [c for c in a.case_cols if c != "controller"]
+    t = p[others + ["a", "b", "n_pairs"]].copy()
+    t["A beats B [95% exact]"] = with_interval(p, "a_beats_b", "a_beats_b_lo", "a_beats_b_hi", "beats")
+    t["mean A - B [95% t]"] = with_interval(p, "mean_diff", "mean_diff_lo", "mean_diff_hi", "diff")
+    t["Wilcoxon p"] = p["wilcoxon_p"]
+    return lines + [md(t), ""]
+
+
+def drivers_section(a: Analysis) -> list[str]:
+    """What drives each metric: the strongest rank correlations."""
+    d = a.drivers
+    if d.empty:
+        return []
+    top = d.head(15).copy()
+    top["rho [95% CI]"] = with_interval(top, "rho", "rho_lo", "rho_hi", "rho")
+    return ["## Driving parameters (Spearman rank correlation, strongest 15)", "",
+            md(top[["group", "parameter", "metric", "n", "rho [95% CI]", "p_value"]]), ""]
+
+
+def margins_section(a: Analysis) -> list[str]:
+    """The nominal loops' margins and margins against outcomes."""
+    m = a.margins
+    if m.empty:
+        return []
+    gm_min, pm_min = a.requirements.get("gm_db_min", 6.0), a.requirements.get("pm_deg_min", 30.0)
+    per_loop = m.groupby("loop").agg(
+        runs=("run_id", "size"), stable=("stable", "mean"), meets=("meets_requirement", "mean"),
+        gm_db_median=("gm_db", "median"), gm_db_min=("gm_db", "min"), pm_deg_median=("pm_deg", "median"),
+        pm_deg_min=("pm_deg", "min"), disk_margin_median=("disk_margin", "median"),
+        delay_margin_s_median=("delay_margin_s", "median"), gm_db_control_median=("gm_db_control", "median"),
+    ).reset_index()
+    lines = ["## Linearised stability margins", "",
+             f"Each run's loops (roll, pitch, yaw, z; x and y with the 10 Hz attitude loop lifted exactly to "
+             f"2 Hz), sampled with a zero-order hold and broken at the plant input. Requirement: stable, "
+             f"GM >= {gm_min:g} dB, PM >= {pm_min:g} deg. The gain margin reported (gm_db) is the gain factor "
+             "at which the closed loop's spectral radius reaches 1 (bisection); python-control's "
+             "`stability_margins` value is shown beside it (gm_db_control): for the loops whose phase "
+             "crosses -180 deg at the Nyquist frequency it returns ~1e-10, a known pitfall.", "",
+             md(per_loop), "",
+             "### Margins against outcomes (phase-margin bands)", "", md(a.pm_bands), "",
+             "### Margins against outcomes (gain-margin bands)", "", md(a.gm_bands), ""]
+    if not a.boundary.empty:
+        b = a.boundary
+        agree = b.groupby("controller")["agrees"].mean()
+        lines += ["### Stability boundary: margins' prediction against the runs", "",
+                  "Per gain cell: all loops predicted stable, and the fraction of runs that diverged. "
+                  "Agreement (predicted stable <=> fewer than half diverged): "
+                  + ", ".join(f"{c} {v:.0%}" for c, v in agree.items()) + ".", "",
+                  md(b[~b["agrees"]]) if (~b["agrees"]).any() else "(every cell agrees)", ""]
+    return lines
+
+
+def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:
+    """Write report.md into ``folder`` (the store's analysis/) and return its path."""
+    s = a.summary
+    lines = [f"# Study `{a.name}`", "",
+             f"{len(a.runs)} runs in {len(s)} cases; {int(s['n_ok'].sum())} ok, {int(s['n_diverged'].sum())} "
+             f"diverged, {int(s['n_error'].sum())} errors. Swept: {', '.join(a.case_cols) or 'nothing'}. "
+             "Tables are also in this folder as CSV (summary.csv, paired.csv, table1.csv, drivers.csv, "
+             "margins_by_*.csv) and margins.parquet.", ""]
+    for section in (summary_section, table1_section, paired_section, drivers_section, margins_section):
+        lines += section(a)
+    if figures:
+        lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})\n" for p in figures]
+    path = folder / "report.md"
+    path.write_text("\n".join(lines))
+    return path

@@ -1,0 +1,53 @@
+"""`pipeline analyze STORE`: the statistical tables and the stability margins, in STORE/analysis/."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow as pa
+
+from analysis.tables import Analysis, analyze
+from pipeline.commands.run import Print
+from pipeline.commands.status import open_store
+from pipeline.spec.load import SpecError
+from pipeline.store.store import Store, atomic_write_bytes, atomic_write_table
+
+
+def write_analysis(store: Store, result: Analysis) -> list[Path]:
+    """Write every table (CSV) and the margins (Parquet) atomically; return their paths."""
+    store.analysis.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, df in result.files().items():
+        if not df.empty:
+            path = store.analysis / name
+            atomic_write_bytes(path, df.to_csv(index=False).encode())
+            written.append(path)
+    path = store.analysis / "margins.parquet"
+    atomic_write_table(pa.Table.from_pandas(result.margins, preserve_index=False), path)
+    written.append(path)
+    return written
+
+
+def headline(result: Analysis) -> list[str]:
+    """A few lines a reviewer reads first: outcomes per case and the loops that miss margins."""
+    s = result.summary
+    lines = [f"{result.name}: {len(result.runs)} runs in {len(s)} cases; "
+             f"{int(s['n_diverged'].sum())} diverged, {int(s['n_error'].sum())} errors"]
+    m = result.margins
+    if not m.empty:
+        per_loop = m.groupby("loop")["meets_requirement"].mean()
+        lines.append("loops meeting GM/PM requirements: " + ", ".join(f"{k} {v:.0%}" for k, v in per_loop.items()))
+    return lines
+
+
+def analyze_store(store_dir: str | Path, jobs: int = 2, say: Print = print) -> Analysis:
+    """Compute and write the analysis of a store; print what was written."""
+    store = open_store(store_dir)
+    if not store.part_files():
+        raise SpecError(store.root, None, "holds no runs yet (pipeline run first)")
+    result = analyze(store.root, jobs)
+    for path in write_analysis(store, result):
+        say(f"wrote {path}")
+    for line in headline(result):
+        say(line)
+    return result

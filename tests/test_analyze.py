@@ -1,0 +1,37 @@
+"""`pipeline analyze` and `pipeline report` on a real (tiny) store: the files other tools read."""
+
+import pandas as pd
+
+from analysis.load import load
+from pipeline.cli import main
+from pipeline.commands.run import run_study
+
+
+def test_analyze_and_report_write_the_contracted_outputs(tiny_spec, tmp_path, capsys):
+    store = tmp_path / "s"
+    run_study(tiny_spec(replicates=4), store, quiet=True, say=lambda s: None)
+    assert main(["analyze", str(store), "--jobs", "1"]) == 0
+    summary = pd.read_csv(store / "analysis" / "summary.csv")
+    assert len(summary) == 4 and {"controller", "snr_db", "n", "mse_z_mean", "mse_z_mean_lo",
+                                  "mse_z_mean_hi", "mse_z_p95", "mse_z_p99", "p_fail", "p_fail_lo",
+                                  "p_fail_hi"} <= set(summary.columns)
+    assert list(summary["controller"]) == ["linear", "linear", "weighted_geometric", "weighted_geometric"]
+    margins = pd.read_parquet(store / "analysis" / "margins.parquet")
+    assert {"run_id", "loop", "gm_db", "pm_deg", "wgc_rad_s", "wpc_rad_s", "delay_margin_s", "disk_margin",
+            "stable", "meets_requirement"} <= set(margins.columns)
+    assert len(margins) == 16 * 6 and set(margins["run_id"]) == set(load(store)["run_id"])
+    assert "loops meeting GM/PM requirements" in capsys.readouterr().out
+
+    assert main(["report", str(store), "--jobs", "1"]) == 0
+    report = (store / "analysis" / "report.md").read_text()
+    for heading in ("## Outcomes per case", "## Paired comparisons", "## Linearised stability margins",
+                    "### Margins against outcomes"):
+        assert heading in report
+    for png in ("mse_by_snr.png", "margins_scatter.png"):
+        assert (store / "analysis" / png).stat().st_size > 10_000
+        assert f"]({png})" in report
+
+
+def test_analyze_refuses_a_folder_that_is_no_store(tmp_path, capsys):
+    assert main(["analyze", str(tmp_path)]) == 2
+    assert "not a result store" in capsys.readouterr().err

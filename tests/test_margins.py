@@ -1,0 +1,95 @@
+"""Stability margins against hand-derived values, the library pitfall, and the simulator."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis.margins.compute import loop_margins
+from analysis.margins.loops import double_integrator, lateral, run_loops
+from analysis.margins.table import PLANT_COLUMNS, margins
+from pipeline.sim import RunParams, simulate
+
+NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.0, inertia_scale_zz=1.0, mass_scale=1.0,
+               attitude_hz=10, position_hz=2, gravity_m_s2=3.711, kp_att=4.0, kd_att=3.6, kp_yaw=1.0,
+               kd_yaw=2.0, kp_z=0.64, kd_z=1.44, kp_xy=0.16, kd_xy=0.72)
+
+
+def frequency_sweep_pm(loop, n=200_001) -> float:
+    """Phase margin from a dense sweep of L(e^{jwT}) = K (zI - A)^-1 B up to the Nyquist frequency."""
+    w = np.linspace(1e-4, math.pi / loop.T, n)
+    z = np.exp(1j * w * loop.T)
+    A, B, K = loop.A, loop.B, loop.K
+    L = np.array([(K @ np.linalg.solve(zi * np.eye(len(A)) - A, B))[0, 0] for zi in z[::50]])
+    i = np.argmin(np.abs(np.abs(L) - 1.0))
+    return 180.0 + math.degrees(np.angle(L[i]))
+
+
+def test_nominal_roll_loop_gain_margin_is_2_over_kd_t():
+    m = loop_margins(run_loops(NOMINAL)["roll"])
+    assert m["stable"]
+    assert m["gm_db"] == pytest.approx(20 * math.log10(2 / (3.6 * 0.1)), abs=1e-6)  # 14.89 dB
+    assert m["gm_db"] == pytest.approx(14.89, abs=0.005)
+    assert m["wpc_rad_s"] == pytest.approx(math.pi / 0.1)  # the crossing is at z = -1
+
+
+def test_python_control_misses_that_gain_margin_and_we_do_not_report_its_value():
+    m = loop_margins(run_loops(NOMINAL)["roll"])
+    assert m["gm_db_control"] < -100  # the library's ~1e-10, the documented pitfall
+    assert abs(m["gm_db"] - m["gm_db_control"]) > 100
+
+
+def test_phase_margin_matches_a_frequency_sweep():
+    for name in ("roll", "z", "x"):
+        loop = run_loops(NOMINAL)[name]
+        assert loop_margins(loop)["pm_deg"] == pytest.approx(frequency_sweep_pm(loop), abs=0.2), name
+
+
+def test_lateral_gain_margin_agrees_with_the_library_away_from_nyquist():
+    m = loop_margins(run_loops(NOMINAL)["x"])
+    assert m["gm_db"] == pytest.approx(m["gm_db_control"], abs=1e-6)
+    assert m["wpc_rad_s"] < math.pi / 0.5
+
+
+def test_a_loop_made_unstable_on_purpose_is_flagged():
+    loop = double_integrator(1.0, 4.0, 25.0, 0.1)  # Kd T = 2.5 > 2
+    m = loop_margins(loop)
+    assert m["stable"] is False
+    assert m["gm_db"] == pytest.approx(20 * math.log10(2 / 2.5), abs=1e-6)  # negative: reduce the gain
+    assert math.isnan(m["disk_margin"])
+
+
+def test_a_heavier_true_inertia_raises_the_gain_margin_by_its_ratio():
+    m = loop_margins(run_loops({**NOMINAL, "inertia_scale_xx": 1.2})["roll"])
+    assert m["gm_db"] == pytest.approx(20 * math.log10(2 * 1.2 / 0.36), abs=1e-6)
+
+
+def test_lifting_the_inner_loop_equals_five_inner_steps():
+    kp, kd, T = 4.0, 3.6, 0.1
+    loop = lateral(1.0, 3.711, kp, kd, 0.16, 0.72, 3.711, T, 0.5)
+    x0, theta_d = np.array([0.3, -0.1, 0.02, 0.01]), 0.05
+    # step the sampled plant at 10 Hz by hand: (x, v, theta, q) with the attitude command held
+    x = x0.copy()
+    for _ in range(5):
+        acc = kp * (theta_d - x[2]) - kd * x[3]
+        th, q = x[2], x[3]
+        x = np.array([x[0] + x[1] * T + 3.711 * (th * T**2 / 2 + q * T**3 / 6 + acc * T**4 / 24),
+                      x[1] + 3.711 * (th * T + q * T**2 / 2 + acc * T**3 / 6),
+                      th + q * T + acc * T**2 / 2, q + acc * T])
+    np.testing.assert_allclose(loop.A @ x0 + loop.B[:, 0] * theta_d, x, atol=1e-12)
+
+
+def test_margins_predict_what_the_simulator_does():
+    rows = []
+    for kp_xy in (0.16, 1.0):
+        p = RunParams(controller="linear", kp_xy=kp_xy)
+        rows.append({"run_id": f"k{kp_xy}", **{c: getattr(p, c, None) for c in PLANT_COLUMNS},
+                     "inertia_scale_xx": 1.0, "inertia_scale_yy": 1.0, "inertia_scale_zz": 1.0,
+                     "status": simulate(p).status})
+    runs = pd.DataFrame(rows)
+    m = margins(runs, jobs=1)
+    stable = m.groupby("run_id")["stable"].all()
+    assert stable["k0.16"] and runs.loc[0, "status"] == "ok"
+    assert not stable["k1.0"] and runs.loc[1, "status"] == "diverged"
+    assert set(m["loop"]) == {"roll", "pitch", "yaw", "z", "x", "y"}

@@ -93,3 +93,15 @@ def test_margins_predict_what_the_simulator_does():
     assert stable["k0.16"] and runs.loc[0, "status"] == "ok"
     assert not stable["k1.0"] and runs.loc[1, "status"] == "diverged"
     assert set(m["loop"]) == {"roll", "pitch", "yaw", "z", "x", "y"}
+
+
+def test_disk_margin_grid_finds_the_sharp_peak_of_a_lightly_damped_loop():
+    """A loop with PM ~ 0.1 deg: its |S| peak is narrower than any coarse grid step."""
+    import control
+
+    loop = run_loops({**NOMINAL, "kp_xy": 0.491, "kd_xy": 1.248, "mass_scale": 1.0})["x"]
+    m = loop_margins(loop)
+    assert m["stable"] and m["pm_deg"] < 5.0
+    L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)
+    dense = control.disk_margins(L, np.geomspace(1e-3 * math.pi / loop.T, math.pi / loop.T, 20000))[0]
+    assert m["disk_margin"] == pytest.approx(dense, rel=0.01)

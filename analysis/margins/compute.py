@@ -17,11 +17,14 @@ import warnings
 
 import control
 import numpy as np
+from scipy import signal
 
 from analysis.margins.loops import Loop
 
 GAIN_CEILING = 1e4  # above this factor the gain margin is reported as inf
-DISK_GRID = 128  # frequencies of the disk-margin grid (log-spaced, up to pi/T)
+DISK_GRID = 32  # coarse disk-margin grid (log-spaced, up to pi/T), refined by DISK_REFINE
+DISK_REFINE = 12  # points between the grid's neighbours of its worst frequency
+CROSSOVER_SEEDS = (0.9, 0.95, 0.98, 0.995, 1.0, 1.005, 1.02, 1.05, 1.1)  # grid points about w_gc, w_pc
 
 
 def spectral_radius(A: np.ndarray) -> float:
@@ -37,13 +40,13 @@ def gain_margin(loop: Loop) -> tuple[float, float]:
     (0 if none), so its gain margin in dB is negative.
     """
     stable = spectral_radius(loop.closed()) < 1.0
-    grid = np.geomspace(1.0, GAIN_CEILING if stable else 1.0 / GAIN_CEILING, 80)
+    grid = np.geomspace(1.0, GAIN_CEILING if stable else 1.0 / GAIN_CEILING, 24)
     flip = next((i for i in range(1, len(grid)) if (spectral_radius(loop.closed(grid[i])) < 1.0) != stable),
                 None)
     if flip is None:
         return (math.inf if stable else 0.0), math.nan
     lo, hi = grid[flip - 1], grid[flip]  # same side as g = 1, other side
-    for _ in range(40):
+    for _ in range(30):  # the grid ratio 1.5 shrinks below 1 + 1e-9
         mid = math.sqrt(lo * hi)
         if (spectral_radius(loop.closed(mid)) < 1.0) == stable:
             lo = mid
@@ -55,21 +58,34 @@ def gain_margin(loop: Loop) -> tuple[float, float]:
     return g, abs(float(np.angle(crossing))) / loop.T
 
 
+def disk_margin(L: control.StateSpace, T: float, crossovers: tuple[float, ...]) -> float:
+    """python-control's balanced disk margin on a log grid up to pi/T, seeded at the crossover
+    frequencies (a lightly damped loop's peak of |S| is too sharp for any coarse grid) and
+    refined between the neighbours of the grid's worst frequency."""
+    nyquist = math.pi / T
+    seeds = [w * f for w in crossovers if np.isfinite(w) and 0 < w <= nyquist for f in CROSSOVER_SEEDS]
+    grid = np.unique(np.clip(np.r_[np.geomspace(1e-3 * nyquist, nyquist, DISK_GRID), seeds],
+                             1e-3 * nyquist, nyquist))
+    alphas = control.disk_margins(L, grid, returnall=True)[0]
+    k = int(np.argmin(alphas))
+    fine = np.geomspace(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)], DISK_REFINE)
+    return float(min(alphas[k], control.disk_margins(L, fine)[0]))
+
+
 def loop_margins(loop: Loop) -> dict[str, float | bool]:
     """gm_db, pm_deg, crossovers, delay and disk margins and stability of one loop."""
     L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)
+    num, den = signal.ss2tf(loop.A, loop.B, loop.K, np.zeros((1, 1)))
     stable = spectral_radius(loop.closed()) < 1.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the library warns on the very cases it gets wrong
-        gm_lib, pm, _, _, wgc, _ = control.stability_margins(L)
+        # on a transfer function: the library's own state-space conversion costs as much again
+        gm_lib, pm, _, _, wgc, _ = control.stability_margins(control.tf(num[0], den, dt=loop.T))
     factor, wpc = gain_margin(loop)
     pm = float(pm) if np.isfinite(pm) else math.nan
     wgc = float(wgc) if np.isfinite(wgc) and wgc > 0 else math.nan
     delay = math.radians(pm) / wgc if stable and pm > 0 and np.isfinite(wgc) else math.nan
-    disk = math.nan
-    if stable:
-        omega = np.geomspace(1e-3 * math.pi / loop.T, math.pi / loop.T, DISK_GRID)
-        disk = float(control.disk_margins(L, omega)[0])
+    disk = disk_margin(L, loop.T, (wgc, wpc)) if stable else math.nan
     return {
         "gm_db": 20.0 * math.log10(factor) if factor > 0 else -math.inf,
         "gm_db_control": 20.0 * math.log10(gm_lib) if np.isfinite(gm_lib) and gm_lib > 0 else math.inf,

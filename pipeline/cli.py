@@ -36,15 +36,14 @@ def parser() -> argparse.ArgumentParser:
                         description="Count the runs of STORE by state and report unreadable chunks.")
     st.add_argument("store", metavar="STORE")
 
-    an = sub.add_parser("analyze", help="statistical tables and stability margins",
-                        description="Write STORE/analysis/summary.csv, margins.parquet and the other tables.")
-    an.add_argument("store", metavar="STORE")
-    an.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
-
-    rep = sub.add_parser("report", help="figures and a readable report",
-                         description="Analyze STORE, draw its figures and write STORE/analysis/report.md.")
-    rep.add_argument("store", metavar="STORE")
-    rep.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
+    for name, short, long in (
+            ("analyze", "statistical tables and stability margins",
+             "Write STORE/analysis/summary.csv, margins.parquet and the other tables."),
+            ("report", "figures and a readable report",
+             "Analyze STORE, draw its figures and write STORE/analysis/report.md.")):
+        an = sub.add_parser(name, help=short, description=long)
+        an.add_argument("store", metavar="STORE")
+        an.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
 
     rp = sub.add_parser("replay", help="re-simulate one run, check it, keep its trace",
                         description="Fly RUN_ID of STORE again, check its metrics bit for bit against the "

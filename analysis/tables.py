@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.load import case_columns, dispersed_columns, load, study
+from analysis.store import case_columns, dispersed_columns, load, study
 from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins
 from analysis.stats.drivers import drivers

@@ -2,7 +2,8 @@
 
 import pandas as pd
 
-from analysis.load import load
+import analysis
+from analysis.store import load
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 
@@ -35,3 +36,13 @@ def test_analyze_and_report_write_the_contracted_outputs(tiny_spec, tmp_path, ca
 def test_analyze_refuses_a_folder_that_is_no_store(tmp_path, capsys):
     assert main(["analyze", str(tmp_path)]) == 2
     assert "not a result store" in capsys.readouterr().err
+
+
+def test_the_notebook_api_gives_the_store_and_its_tables(tiny_spec, tmp_path):
+    store = tmp_path / "s"
+    run_study(tiny_spec(replicates=2), store, quiet=True, say=lambda s: None)
+    runs = analysis.load(store)
+    pd.testing.assert_frame_equal(runs, pd.read_parquet(store / "runs"))
+    table = analysis.summary(runs, ["controller", "snr_db"], {"mse_z_max": 1.0})
+    assert len(table) == 4 and (table["n"] == 2).all()
+    assert len(analysis.margins(runs, jobs=1)) == 8 * 6

@@ -1,4 +1,4 @@
-"""Open a result store for analysis: its runs as a DataFrame, its frozen study and traces."""
+"""Read a result store for analysis: its runs as a DataFrame, its frozen study and its traces."""
 
 from __future__ import annotations
 

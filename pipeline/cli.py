@@ -50,6 +50,8 @@ def parser() -> argparse.ArgumentParser:
                                     "stored row and write its trace to STORE/traces/.")
     rp.add_argument("store", metavar="STORE")
     rp.add_argument("run_id", metavar="RUN_ID")
+    rp.add_argument("--hz", type=positive, metavar="N", help="trace rate (default: the spec's [traces] hz; "
+                    "the dynamics rate gives every step)")
     return p
 
 
@@ -95,7 +97,7 @@ def dispatch(args: argparse.Namespace) -> int:
         return 0
     from pipeline.commands.replay import replay_run
 
-    return 0 if replay_run(args.store, args.run_id) else 1
+    return 0 if replay_run(args.store, args.run_id, args.hz) else 1
 
 
 def main(argv: list[str] | None = None) -> int:

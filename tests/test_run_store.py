@@ -133,5 +133,9 @@ def test_replay_matches_and_writes_the_trace(tiny_spec, tmp_path):
     assert "matches the store bit for bit" in result.stdout
     trace = pd.read_parquet(tmp_path / "s" / "traces" / f"{run_id}.parquet")
     assert len(trace) == 2.0 * 20 and {"t", "z", "z_d", "thrust_7"} <= set(trace.columns)
+    full = cli("replay", str(tmp_path / "s"), run_id, "--hz", "5000")
+    assert full.returncode == 0, full.stderr
+    assert len(pd.read_parquet(tmp_path / "s" / "traces" / f"{run_id}.parquet")) == 2.0 * 5000
+    assert cli("replay", str(tmp_path / "s"), run_id, "--hz", "3").returncode == 2
     unknown = cli("replay", str(tmp_path / "s"), "0123456789abcdef")
     assert unknown.returncode == 2 and "is not a run of study" in unknown.stderr

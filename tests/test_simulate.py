@@ -122,3 +122,15 @@ def test_an_inertia_no_rigid_body_can_have_is_refused():
     with pytest.raises(ParamError, match="triangle inequality") as err:
         RunParams(inertia_scale=(0.7, 0.7, 1.3))
     assert err.value.name == "inertia_scale"
+
+
+def test_explicit_engine_rows_fly_like_the_generated_msl_geometry():
+    from pipeline.sim.engines import msl_engines
+
+    e = msl_engines()
+    custom = RunParams(engine_geometry="custom", engine_positions_m=e.positions.tolist(),
+                       engine_directions=e.directions.tolist(), duration_s=10.0, sensor_snr_db=40.0)
+    assert simulate(custom).metrics == simulate(RunParams(duration_s=10.0, sensor_snr_db=40.0)).metrics
+    with pytest.raises(ParamError) as err:
+        RunParams(engine_geometry="custom")
+    assert err.value.name == "engine_positions_m"

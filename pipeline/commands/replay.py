@@ -23,8 +23,9 @@ def same(a: object, b: object) -> bool:
     return a == b
 
 
-def replay_run(store_dir: str | Path, run_id: str, say: Print = print) -> bool:
-    """Re-simulate a stored run with its trace; print each checked value; True when all match."""
+def replay_run(store_dir: str | Path, run_id: str, trace_hz: int | None = None, say: Print = print) -> bool:
+    """Re-simulate a stored run with its trace (at ``trace_hz``, default the spec's); print each
+    checked value; True when all match."""
     store = open_store(store_dir)
     spec = load_spec(store.spec_path)
     run = next((r for r in expand(spec) if r.run_id == run_id), None)
@@ -35,7 +36,10 @@ def replay_run(store_dir: str | Path, run_id: str, say: Print = print) -> bool:
     if stored.empty:
         raise SpecError(store.root, "run_id", f"{run_id!r} has not been run yet (pipeline run first)")
     old = stored.iloc[0].to_dict()
-    row, trace = run_one(dataclasses.replace(run, keep_trace=True), spec.trace_hz)
+    hz = trace_hz or spec.trace_hz
+    if run.params and run.params.dynamics_hz % hz:
+        raise SpecError("--hz", None, f"must divide dynamics_hz = {run.params.dynamics_hz}, got {hz}")
+    row, trace = run_one(dataclasses.replace(run, keep_trace=True), hz)
     ok = True
     for col in CHECKED:
         match = same(old[col], row[col])

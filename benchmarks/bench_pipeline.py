@@ -59,18 +59,26 @@ def timed_run(spec: Path, store: Path, jobs: int) -> float:
 
 
 def overhead(folder: Path) -> None:
-    """Expand cost per run, and (warm workers) wall x jobs against the runs' own compute."""
-    spec = spec_file(folder, 100, 20.0)
+    """Per-run cost of expand + dispatch + store, apart from the fixed cost of a study.
+
+    Two studies of 20 s runs (warm workers): the difference of their (wall x 2 - compute)
+    over the difference of their run counts is the per-run overhead.
+    """
     t = time.perf_counter()
-    runs = list(expand(load_spec(spec)))
+    runs = list(expand(load_spec(spec_file(folder, 100, 20.0))))
     expand_s = (time.perf_counter() - t) / len(runs)
     in_process_wall(spec_file(folder, 2, 1.0), folder / "warm", 2)
-    wall = in_process_wall(spec, folder / "overhead", 2)
-    compute = pd.read_parquet(folder / "overhead" / "runs")["wall_s"].sum()
-    extra = 2 * wall - compute
-    print(f"overhead: {len(runs)} runs of 20 s; expand {expand_s * 1e3:.3f} ms/run; compute {compute:.1f} s, "
-          f"wall x 2 workers {2 * wall:.1f} s -> expand + dispatch + store {extra / len(runs) * 1e3:.2f} ms/run "
-          f"({extra / compute:.1%} of compute)")
+    extra, compute = {}, {}
+    for replicates in (50, 300):
+        store = folder / f"overhead{replicates}"
+        wall = in_process_wall(spec_file(folder, replicates, 20.0), store, 2)
+        compute[replicates] = pd.read_parquet(store / "runs")["wall_s"].sum()
+        extra[replicates] = 2 * wall - compute[replicates]
+    per_run = (extra[300] - extra[50]) / (6 * 250)
+    per_run_compute = (compute[300] - compute[50]) / (6 * 250)
+    print(f"overhead: expand {expand_s * 1e3:.3f} ms/run; expand + dispatch + store {per_run * 1e3:.2f} ms/run "
+          f"= {per_run / per_run_compute:.1%} of a 20 s run's compute ({per_run / (5 * per_run_compute):.1%} "
+          f"of a 100 s run's); fixed per study {extra[50] - 300 * per_run:.2f} s (spec, scan, summary)")
 
 
 def in_process_wall(spec: Path, store: Path, jobs: int) -> float:

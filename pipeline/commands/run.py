@@ -44,8 +44,8 @@ def check_frozen(store: Store, spec: Spec, say: Print) -> None:
         return
     old_ids = {r.run_id for r in expand(frozen)}
     new_ids = {r.run_id for r in expand(spec)}
-    changed = sorted(k for k in flatten(old_doc).keys() | flatten(new_doc).keys()
-                     if flatten(old_doc).get(k) != flatten(new_doc).get(k))
+    old_flat, new_flat = flatten(old_doc), flatten(new_doc)
+    changed = sorted(k for k in old_flat.keys() | new_flat.keys() if old_flat.get(k) != new_flat.get(k))
     if not old_ids <= new_ids:
         raise SpecError(spec.path, changed[0],
                         f"differs from the study frozen in {store.spec_path} (changed: {', '.join(changed)}), "

@@ -11,7 +11,7 @@ import itertools
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +55,6 @@ class Spec:
     requirements: dict[str, float]
     trace_hz: int
     trace_replicates: int
-    document: dict[str, Any] = field(repr=False)  # the resolved spec, as frozen in study.toml
 
     def case_values(self) -> list[dict[str, Any]]:
         """Every combination of the sweep (full factorial), in the spec's order."""
@@ -91,7 +90,7 @@ def check_type(path: Path, key: str, name: str, value: Any) -> Any:
             raise SpecError(path, key, f"must be a number, got {v!r}")
         if isinstance(v, float) and math.isnan(v):
             raise SpecError(path, key, "must be a number, got nan")
-        return float(v) if not isinstance(default, int) or isinstance(default, bool) else v
+        return float(v)
 
     if name in VECTOR_FIELDS:
         if isinstance(value, list):
@@ -314,7 +313,7 @@ def load_spec(path: str | Path) -> Spec:
         raise SpecError(path, f"dispersions.{both[0]}", "is also swept; a parameter is fixed, swept or dispersed")
     trace_hz, trace_reps = parse_traces(path, doc)
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
-                parse_requirements(path, doc), trace_hz, trace_reps, document=doc)
+                parse_requirements(path, doc), trace_hz, trace_reps)
     check_cases(path, spec)
     return spec
 

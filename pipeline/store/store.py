@@ -35,7 +35,6 @@ class PartScan:
 
     run_ids: set[str]
     statuses: Counter  # rows by status
-    files: int
     corrupt: list[tuple[Path, str]]
 
 
@@ -88,8 +87,7 @@ class Store:
         ids: set[str] = set()
         statuses: Counter = Counter()
         corrupt = []
-        files = self.part_files()
-        for path in files:
+        for path in self.part_files():
             try:
                 t = pq.read_table(path, schema=SCHEMA)
             except (OSError, pa.ArrowException) as err:
@@ -97,7 +95,7 @@ class Store:
                 continue
             ids.update(t.column("run_id").to_pylist())
             statuses.update(t.column("status").to_pylist())
-        return PartScan(ids, statuses, len(files) - len(corrupt), corrupt)
+        return PartScan(ids, statuses, corrupt)
 
     def quarantine(self, path: Path) -> Path:
         """Hide a corrupt chunk from readers (kept for inspection as _corrupt.<name>)."""

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import psutil
 import pytest
 
 from conftest import TINY, cli, sorted_rows
@@ -18,8 +19,15 @@ RUNS = 4 * 400  # enough for several chunks of 500 rows
 
 
 def start(spec: Path, store: Path) -> subprocess.Popen:
+    """`pipeline run` in its own process group, as a terminal runs it."""
     return subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store),
-                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+def assert_no_worker_outlives(workers: list[psutil.Process], timeout: float = 10.0) -> None:
+    _, alive = psutil.wait_procs(workers, timeout=timeout)
+    assert not alive, f"workers left running: {[p.pid for p in alive]}"
 
 
 def wait_for_first_chunk(store: Store, proc: subprocess.Popen, timeout: float = 120) -> None:
@@ -45,8 +53,11 @@ def test_sigkill_mid_study_then_resume_gives_the_clean_rows(clean, tmp_path):
     store = Store(tmp_path / "s")
     proc = start(spec, store.root)
     wait_for_first_chunk(store, proc)
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    assert workers
     proc.kill()
     proc.wait()
+    assert_no_worker_outlives(workers)
     stored = len(pd.read_parquet(store.runs))
     assert 0 < stored < RUNS
     resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
@@ -60,8 +71,10 @@ def test_sigint_stops_cleanly_keeping_finished_runs(clean, tmp_path):
     store = Store(tmp_path / "s")
     proc = start(spec, store.root)
     wait_for_first_chunk(store, proc)
-    os.kill(proc.pid, signal.SIGINT)
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole process group, workers included
     _, err = proc.communicate(timeout=60)
+    assert_no_worker_outlives(workers)
     assert proc.returncode == 1
     assert "interrupted" in err and "Traceback" not in err
     rows = pd.read_parquet(store.runs)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import sys
 import time
 from contextlib import ExitStack
@@ -87,8 +88,9 @@ def execute(runs: Iterable[Run], n_runs: int, run_seconds: float, store: Store, 
     show = not quiet and sys.stderr.isatty()
     with ExitStack() as stack, tqdm(total=n_runs, unit="run", disable=not show, smoothing=0.05) as bar:
         backend_config(stack, backend, jobs, scheduler)
+        parent = os.getpid() if backend == "loky" else None  # dask workers outlive a client
         results = Parallel(return_as="generator_unordered")(
-            delayed(run_batch)(b, trace_hz) for b in batches(runs, size))
+            delayed(run_batch)(b, trace_hz, parent) for b in batches(runs, size))
         try:
             for outcomes in results:
                 writer.add(outcomes)

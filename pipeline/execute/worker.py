@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
 import time
 
 import pandas as pd
@@ -26,7 +29,33 @@ def run_one(run: Run, trace_hz: int) -> Outcome:
     return run_row(run, result, "", time.perf_counter() - start), result.trace
 
 
-def run_batch(runs: list[Run], trace_hz: int) -> list[Outcome]:
-    """Simulate a batch with BLAS pinned to one thread (one core per worker)."""
+def run_batch(runs: list[Run], trace_hz: int, parent: int | None = None) -> list[Outcome]:
+    """Simulate a batch with BLAS pinned to one thread (one core per worker). ``parent`` is the
+    pid of the `pipeline run` that owns this worker process (loky), if it is one."""
+    if parent is not None and parent != os.getpid():
+        tie_to_parent(parent)
     with threadpool_limits(limits=1):
         return [run_one(run, trace_hz) for run in runs]
+
+
+_tied = False
+
+
+def tie_to_parent(parent: int) -> None:
+    """Once per worker: leave Ctrl-C to the parent (which stops the workers), and exit when the
+    parent is gone, so that neither a terminal's Ctrl-C nor a kill -9 leaves workers behind."""
+    global _tied
+    if _tied:
+        return
+    _tied = True
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            try:
+                os.kill(parent, 0)
+            except ProcessLookupError:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()

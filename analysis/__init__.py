@@ -2,13 +2,13 @@
 
 For notebooks: ``analysis.load(store)`` gives the runs as a DataFrame, and the
 tables are functions over DataFrames (``analysis.summary``, ``analysis.paired``,
-``analysis.margins``); ``analysis.analyze(store)`` computes them all.
+``analysis.margins_table``); ``analysis.analyze(store)`` computes them all.
 """
 
-from analysis.margins.table import margins
+from analysis.margins.table import margins_table
 from analysis.stats.paired import paired
 from analysis.stats.summary import summary
 from analysis.store import load
 from analysis.tables import analyze
 
-__all__ = ["analyze", "load", "margins", "paired", "summary"]
+__all__ = ["analyze", "load", "margins_table", "paired", "summary"]

@@ -9,7 +9,7 @@ import pandas as pd
 
 from analysis.store import case_columns, dispersed_columns, load, study
 from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
-from analysis.margins.table import margins
+from analysis.margins.table import margins_table
 from analysis.stats.drivers import drivers
 from analysis.stats.paired import paired
 from analysis.stats.summary import summary
@@ -51,7 +51,7 @@ def analyze(store: str | Path, jobs: int = 2) -> Analysis:
     cases = case_columns(doc)
     req = dict(doc.get("requirements", {}))
     summ = summary(runs, cases, req, doc.get("sweep"))
-    marg = margins(runs, req.get("gm_db_min", 6.0), req.get("pm_deg_min", 30.0), jobs)
+    marg = margins_table(runs, req.get("gm_db_min", 6.0), req.get("pm_deg_min", 30.0), jobs)
     pairs = pd.concat([paired(runs, cases, "controller", m) for m in ("mse_x", "mse_y", "mse_z")],
                       ignore_index=True) if "controller" in cases else pd.DataFrame()
     t1 = table1(summ)

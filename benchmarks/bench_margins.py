@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from analysis.margins.table import PLANT_COLUMNS, margins
+from analysis.margins.table import PLANT_COLUMNS, margins_table
 from pipeline.sim import RunParams
 
 N_RUNS = 10_000
@@ -40,7 +40,7 @@ def main() -> None:
                             ("every run its own plant", N_RUNS)):
         runs = runs_table(n_plants)
         t = time.perf_counter()
-        m = margins(runs, jobs=2)
+        m = margins_table(runs, jobs=2)
         s = time.perf_counter() - t
         print(f"{label}: {N_RUNS} runs, {n_plants} plants, {len(m)} rows in {s:.1f} s on 2 workers "
               f"({n_plants * 6 / s:.0f} loops/s; target <= 60 s)")

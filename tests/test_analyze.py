@@ -45,4 +45,4 @@ def test_the_notebook_api_gives_the_store_and_its_tables(tiny_spec, tmp_path):
     pd.testing.assert_frame_equal(runs, pd.read_parquet(store / "runs"))
     table = analysis.summary(runs, ["controller", "snr_db"], {"mse_z_max": 1.0})
     assert len(table) == 4 and (table["n"] == 2).all()
-    assert len(analysis.margins(runs, jobs=1)) == 8 * 6
+    assert len(analysis.margins_table(runs, jobs=1)) == 8 * 6

@@ -8,7 +8,7 @@ import pytest
 
 from analysis.margins.compute import loop_margins
 from analysis.margins.loops import double_integrator, lateral, run_loops
-from analysis.margins.table import PLANT_COLUMNS, margins
+from analysis.margins.table import PLANT_COLUMNS, margins_table
 from pipeline.sim import RunParams, simulate
 
 NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.0, inertia_scale_zz=1.0, mass_scale=1.0,
@@ -88,7 +88,7 @@ def test_margins_predict_what_the_simulator_does():
                      "inertia_scale_xx": 1.0, "inertia_scale_yy": 1.0, "inertia_scale_zz": 1.0,
                      "status": simulate(p).status})
     runs = pd.DataFrame(rows)
-    m = margins(runs, jobs=1)
+    m = margins_table(runs, jobs=1)
     stable = m.groupby("run_id")["stable"].all()
     assert stable["k0.16"] and runs.loc[0, "status"] == "ok"
     assert not stable["k1.0"] and runs.loc[1, "status"] == "diverged"

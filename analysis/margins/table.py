@@ -25,7 +25,7 @@ def plant_margins(plants: list[dict]) -> list[dict]:
                 for p in plants for name, loop in run_loops(p).items()]
 
 
-def margins(runs: pd.DataFrame, gm_min_db: float = 6.0, pm_min_deg: float = 30.0,
+def margins_table(runs: pd.DataFrame, gm_min_db: float = 6.0, pm_min_deg: float = 30.0,
             jobs: int = 2) -> pd.DataFrame:
     """One row per run and loop (``MARGIN_COLUMNS``); a loop meets the requirement when it is
     stable with GM >= gm_min_db and PM >= pm_min_deg. Runs without parameters are left out."""

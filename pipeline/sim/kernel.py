@@ -20,12 +20,12 @@ from pipeline.sim.dynamics import STATE_SIZE, Body, rk4_step
 from pipeline.sim.rotations import rotation_to_euler, quaternion_to_rotation
 from pipeline.sim.trajectories import REFERENCE_SIZE, desired
 
-STATUS_OK = 0
+STATUS_OK, NOT_FINITE, TILTED, GROUNDED, LOST = 0, 1, 2, 3, 4
 DIVERGENCE_CAUSES = {
-    1: "state not finite",
-    2: "tilt limit exceeded",
-    3: "altitude below 0",
-    4: "position error limit exceeded",
+    NOT_FINITE: "state not finite",
+    TILTED: "tilt limit exceeded",
+    GROUNDED: "altitude below 0",
+    LOST: "position error limit exceeded",
 }
 METRIC_NAMES = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
                 "final_err_m", "status_code", "t_end_s")
@@ -150,7 +150,7 @@ def fly(controller: int, trajectory: int, trajectory_params: np.ndarray, plant: 
         fuel += total_thrust * timing.dt
         k += 1
         if not np.isfinite(np.sum(y)):
-            status = 1
+            status = NOT_FINITE
             break
         desired(trajectory, k * timing.dt, trajectory_params, ref)
         e2 = 0.0
@@ -163,15 +163,15 @@ def fly(controller: int, trajectory: int, trajectory_params: np.ndarray, plant: 
         cos_tilt = 1.0 - 2.0 * (y[7] * y[7] + y[8] * y[8])
         cos_tilt_min = min(cos_tilt_min, cos_tilt)
         if cos_tilt < limits.cos_tilt_limit:
-            status = 2
+            status = TILTED
         elif y[2] < 0.0:
-            status = 3
+            status = GROUNDED
         elif err > limits.error_limit:
-            status = 4
+            status = LOST
         if status != STATUS_OK:
             break
 
-    flown = k if status != 1 else k - 1
+    flown = k if status != NOT_FINITE else k - 1
     metrics = np.empty(len(METRIC_NAMES))
     metrics[0:3] = sq / max(flown, 1)
     metrics[3] = math.degrees(math.acos(min(1.0, max(-1.0, cos_tilt_min))))

@@ -30,12 +30,18 @@ def assert_no_worker_outlives(workers: list[psutil.Process], timeout: float = 10
     assert not alive, f"workers left running: {[p.pid for p in alive]}"
 
 
-def wait_for_first_chunk(store: Store, proc: subprocess.Popen, timeout: float = 120) -> None:
+def start_until_first_chunk(spec: Path, store: Store, timeout: float = 120
+                            ) -> tuple[subprocess.Popen, list[psutil.Process]]:
+    """Start `pipeline run`, wait until it has written a chunk; return it and its workers."""
+    proc = start(spec, store.root)
     end = time.monotonic() + timeout
     while not store.part_files():
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < end, "no chunk written in time"
         time.sleep(0.02)
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    assert workers
+    return proc, workers
 
 
 @pytest.fixture(scope="module")
@@ -51,10 +57,7 @@ def clean(tmp_path_factory):
 def test_sigkill_mid_study_then_resume_gives_the_clean_rows(clean, tmp_path):
     spec, expected = clean
     store = Store(tmp_path / "s")
-    proc = start(spec, store.root)
-    wait_for_first_chunk(store, proc)
-    workers = psutil.Process(proc.pid).children(recursive=True)
-    assert workers
+    proc, workers = start_until_first_chunk(spec, store)
     proc.kill()
     proc.wait()
     assert_no_worker_outlives(workers)
@@ -69,9 +72,7 @@ def test_sigkill_mid_study_then_resume_gives_the_clean_rows(clean, tmp_path):
 def test_sigint_stops_cleanly_keeping_finished_runs(clean, tmp_path):
     spec, expected = clean
     store = Store(tmp_path / "s")
-    proc = start(spec, store.root)
-    wait_for_first_chunk(store, proc)
-    workers = psutil.Process(proc.pid).children(recursive=True)
+    proc, workers = start_until_first_chunk(spec, store)
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole process group, workers included
     _, err = proc.communicate(timeout=60)
     assert_no_worker_outlives(workers)

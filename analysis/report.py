@@ -8,6 +8,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.tables import Analysis
+from pipeline.store.store import atomic_write_bytes
 
 
 def fmt(v: object) -> str:
@@ -134,5 +135,5 @@ def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:
     if figures:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})\n" for p in figures]
     path = folder / "report.md"
-    path.write_text("\n".join(lines))
+    atomic_write_bytes(path, "\n".join(lines).encode())
     return path

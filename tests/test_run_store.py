@@ -139,3 +139,15 @@ def test_replay_matches_and_writes_the_trace(tiny_spec, tmp_path):
     assert cli("replay", str(tmp_path / "s"), run_id, "--hz", "3").returncode == 2
     unknown = cli("replay", str(tmp_path / "s"), "0123456789abcdef")
     assert unknown.returncode == 2 and "is not a run of study" in unknown.stderr
+
+
+def test_expand_lists_cases_and_counts_and_writes_nothing(tiny_spec, tmp_path, monkeypatch, capsys):
+    spec = tiny_spec(replicates=5)
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main(["expand", str(spec)]) == 0
+    out = capsys.readouterr().out
+    assert "4 cases x 5 replicates = 20 runs" in out
+    assert "mass_scale ~ uniform" in out and "estimated compute" in out
+    assert out.count("weighted_geometric") == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == before

@@ -132,21 +132,27 @@ class Store:
         return pd.read_parquet(self.runs, columns=columns)
 
 
-def atomic_write_table(table: pa.Table, path: Path) -> None:
-    """Write a Parquet file under a hidden temporary name, fsync it, rename it into place."""
+@contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A hidden temporary path to write; on success it is fsynced and renamed to ``path``."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    pq.write_table(table, tmp)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def atomic_write_table(table: pa.Table, path: Path) -> None:
+    """Write a Parquet file atomically."""
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
     pa.default_memory_pool().release_unused()  # keep a long study's memory flat
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write a small file atomically."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)

@@ -14,6 +14,8 @@ from pipeline.store.store import atomic_write_bytes
 def fmt(v: object) -> str:
     """A table cell: 4 significant digits for floats, 'none' for an infinite SNR."""
     if isinstance(v, float):
+        if math.isnan(v):
+            return ""
         if math.isinf(v):
             return "inf" if v > 0 else "-inf"
         return f"{v:.4g}"
@@ -26,16 +28,20 @@ def md(df: pd.DataFrame) -> str:
 
 
 def with_interval(df: pd.DataFrame, col: str, lo: str, hi: str, name: str) -> pd.Series:
-    """'mean [lo, hi]' strings."""
-    return pd.Series([f"{fmt(m)} [{fmt(a)}, {fmt(b)}]" for m, a, b in zip(df[col], df[lo], df[hi])],
-                     index=df.index, name=name)
+    """'mean [lo, hi]' strings; the value alone where there is no interval (one experiment)."""
+    def cell(m: object, a: object, b: object) -> str:
+        if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+            return fmt(m)
+        return f"{fmt(m)} [{fmt(a)}, {fmt(b)}]"
+
+    return pd.Series([cell(m, a, b) for m, a, b in zip(df[col], df[lo], df[hi])], index=df.index, name=name)
 
 
 def summary_section(a: Analysis) -> list[str]:
     """Outcomes and errors per case, failure probabilities with exact intervals."""
     s = a.summary
     t = s[a.case_cols or ["case_id"]].copy()
-    t["n"], t["ok"], t["diverged"] = s["n"], s["n_ok"], s["n_diverged"]
+    t["random"], t["n"], t["ok"], t["diverged"] = s["random"], s["n"], s["n_ok"], s["n_diverged"]
     for m in ("mse_x", "mse_z", "max_tilt_deg"):
         t[f"{m} mean [95% t CI]"] = with_interval(s, f"{m}_mean", f"{m}_mean_lo", f"{m}_mean_hi", m)
     t["P(fail) [95% exact]"] = with_interval(s, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
@@ -47,7 +53,9 @@ def summary_section(a: Analysis) -> list[str]:
             f"A run fails when it does not end `ok` or breaks a requirement ({req}). Metric means are over "
             "the runs that ended ok, with 95% Student-t intervals; probabilities carry exact "
             f"Clopper-Pearson intervals. A zero-failure claim of 99.73% success at 90% confidence needs "
-            f"{need} runs without a failure; {claims} of {len(s)} cases make it.", "", md(t), ""]
+            f"{need} runs without a failure; {claims} of {len(s)} cases make it. A case with no random "
+            "input (random = False: no dispersion, no noise) is one experiment: it is run once and its "
+            "values carry no interval.", "", md(t), ""]
 
 
 def table1_section(a: Analysis) -> list[str]:

@@ -8,10 +8,20 @@ from typing import Any
 
 import pandas as pd
 
+from pipeline.expand.runs import run_ids
+from pipeline.sim.params import VECTOR_FIELDS
+from pipeline.spec.load import load_spec
+from pipeline.store.columns import AXES
+from pipeline.store.inventory import study_rows
+from pipeline.store.store import Store
+
 
 def load(store: str | Path) -> pd.DataFrame:
-    """The runs of a store, one row per run (``pd.read_parquet(store/'runs')``)."""
-    return pd.read_parquet(Path(store) / "runs")
+    """The runs of a store's study, one row per run id in id order: the rows of its frozen spec
+    made by the code version study.toml records (``pd.read_parquet(store/'runs')`` gives every
+    stored row, stale or foreign ones included)."""
+    s = Store(store)
+    return study_rows(s.read_runs(), run_ids(load_spec(s.spec_path)), s.code_version())
 
 
 def study(store: str | Path) -> dict[str, Any]:
@@ -21,18 +31,18 @@ def study(store: str | Path) -> dict[str, Any]:
 
 
 def case_columns(doc: dict[str, Any]) -> list[str]:
-    """The swept parameters: the columns that tell the cases apart (controller first)."""
-    names = list(doc.get("sweep", {}))
-    return sorted(names, key=lambda n: n != "controller")
+    """The columns that tell the cases apart (controller first): each swept parameter's column,
+    or the three axis columns of a swept vector such as inertia_scale."""
+    names = sorted(doc.get("sweep", {}), key=lambda n: n != "controller")
+    return [c for n in names for c in ([f"{n}_{a}" for a in AXES] if n in VECTOR_FIELDS else [n])]
 
 
 def dispersed_columns(doc: dict[str, Any], runs: pd.DataFrame) -> list[str]:
     """The run columns that dispersions draw (per-axis inertia as its three columns)."""
     out = []
-    for name, d in doc.get("dispersions", {}).items():
-        axes = [f"{name}_{a}" for a in ("xx", "yy", "zz")]
-        out += axes if all(c in runs for c in axes) and name not in runs else [name]
-    return out
+    for name in doc.get("dispersions", {}):
+        out += [f"{name}_{a}" for a in AXES] if name in VECTOR_FIELDS else [name]
+    return [c for c in out if c in runs]
 
 
 def traces(store: str | Path, run_ids: list[str] | None = None) -> pd.DataFrame:

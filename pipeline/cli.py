@@ -7,7 +7,8 @@ import signal
 import sys
 
 from pipeline.spec.load import SpecError
-from pipeline.store.store import StoreBusy
+from pipeline.store.store import StoreBusy, StorePathError
+from pipeline.version import VersionMismatch
 
 
 def parser() -> argparse.ArgumentParser:
@@ -26,6 +27,9 @@ def parser() -> argparse.ArgumentParser:
                      help="loky: processes on this machine; dask: an existing dask.distributed cluster")
     run.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="the dask scheduler (with --backend dask)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--rerun-stale", action="store_true",
+                     help="the store holds rows of another code version: set them aside (STORE/stale/) "
+                          "and redo them")
 
     exp = sub.add_parser("expand", help="list cases and run count; run nothing",
                          description="Print the cases of SPEC, its run count and estimated compute time.")
@@ -73,7 +77,7 @@ def dispatch(args: argparse.Namespace) -> int:
 
         if (args.backend == "dask") != (args.scheduler is not None):
             raise SpecError("--scheduler", None, "goes with --backend dask, and dask needs a scheduler address")
-        run_study(args.spec, args.store, args.jobs, args.backend, args.scheduler, args.quiet)
+        run_study(args.spec, args.store, args.jobs, args.backend, args.scheduler, args.quiet, args.rerun_stale)
         return 0
     if args.command == "expand":
         from pipeline.commands.expand import expand_study
@@ -106,10 +110,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return dispatch(args)
-    except SpecError as err:
+    except (SpecError, StorePathError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except StoreBusy as err:
+    except (StoreBusy, VersionMismatch) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -42,7 +42,8 @@ def test_the_notebook_api_gives_the_store_and_its_tables(tiny_spec, tmp_path):
     store = tmp_path / "s"
     run_study(tiny_spec(replicates=2), store, quiet=True, say=lambda s: None)
     runs = analysis.load(store)
-    pd.testing.assert_frame_equal(runs, pd.read_parquet(store / "runs"))
+    raw = pd.read_parquet(store / "runs").sort_values("run_id").reset_index(drop=True)
+    pd.testing.assert_frame_equal(runs, raw)  # a clean store: every row is the study's, in id order
     table = analysis.summary(runs, ["controller", "snr_db"], {"mse_z_max": 1.0})
     assert len(table) == 4 and (table["n"] == 2).all()
     assert len(analysis.margins_table(runs, jobs=1)) == 8 * 6

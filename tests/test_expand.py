@@ -22,6 +22,8 @@ def test_run_ids_do_not_depend_on_the_order_of_the_sweep(write_spec):
         [study]
         name = "a"
         replicates = 2
+        [noise]
+        snr_db = 60.0
         [sweep]
         controller = ["linear", "geometric"]
         kp_z = [0.5, 0.64]
@@ -30,6 +32,8 @@ def test_run_ids_do_not_depend_on_the_order_of_the_sweep(write_spec):
         [study]
         name = "a"
         replicates = 2
+        [noise]
+        snr_db = 60.0
         [sweep]
         kp_z = [0.64, 0.5]
         controller = ["geometric", "linear"]

@@ -33,7 +33,7 @@ BAD = [
     (HEAD + "[dispersions]\nmass_scale = { dist = 'uniform', low = -0.5, high = 1.0 }\n",
      "dispersions.mass_scale", "truncnorm"),
     (HEAD + "[sweep]\nmass_scale = [1.0, 1.1]\n[dispersions]\nmass_scale = { dist = 'uniform', low = 0.9, high = 1.1 }\n",
-     "dispersions.mass_scale", "also swept"),
+     "dispersions.mass_scale", "in one place only"),
     (HEAD + "[sweep]\nsnr_db = [80.0, -inf]\n", "sweep.snr_db", "dB"),
     (HEAD + "[requirements]\nmse_q_max = 1.0\n", "requirements.mse_q_max", "did you mean 'mse_z_max'"),
     (HEAD + "[simulation]\ndynamics_hz = 5000.5\n", "simulation.dynamics_hz", "whole number"),

@@ -1,4 +1,10 @@
-"""Paired comparisons: replicate r of two cases shares its draw and noise, so compare per replicate."""
+"""Paired comparisons: replicate r of two cases shares its draw and noise, so compare per replicate.
+
+A case with no random input has one run, whose value is what every replicate
+of it would give: against a random case it pairs with each of that case's
+replicates; against another such case it gives the one difference, with no
+interval and no p-value.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +15,19 @@ import pandas as pd
 from scipy import stats
 
 from analysis.stats.intervals import mean_interval, proportion_interval
+from analysis.stats.summary import is_random
+
+
+def differences(wide: pd.DataFrame, a: str, b: str, fixed: set[str]) -> np.ndarray:
+    """A - B per replicate where both ended ok; a case without random input is its one value."""
+    va, vb = wide[a].dropna(), wide[b].dropna()
+    if a in fixed and b in fixed:
+        return np.array([va.iloc[0] - vb.iloc[0]])
+    if a in fixed:
+        return va.iloc[0] - vb.to_numpy()
+    if b in fixed:
+        return va.to_numpy() - vb.iloc[0]
+    return (va - vb).dropna().to_numpy()
 
 
 def paired(runs: pd.DataFrame, case_cols: list[str], by: str = "controller",
@@ -18,21 +37,24 @@ def paired(runs: pd.DataFrame, case_cols: list[str], by: str = "controller",
     Only replicates where both runs ended ok are paired."""
     others = [c for c in case_cols if c != by]
     levels = list(dict.fromkeys(runs[by]))
-    ok = runs[runs["status"] == "ok"]
-    groups = ok.groupby(others, sort=False) if others else [((), ok)]
+    groups = runs.groupby(others, sort=False, dropna=False) if others else [((), runs)]
     rows = []
     for key, g in groups:
-        wide = g.pivot_table(index="replicate", columns=by, values=metric, aggfunc="first")
+        fixed = {level for level, runs_of in g.groupby(by, sort=False) if not is_random(runs_of)}
+        ok = g[g["status"] == "ok"]
+        wide = ok.pivot_table(index="replicate", columns=by, values=metric, aggfunc="first")
         for a, b in combinations(levels, 2):
             if a not in wide or b not in wide:
                 continue
-            d = (wide[a] - wide[b]).dropna().to_numpy()
+            d = differences(wide, a, b, fixed)
             n = len(d)
-            frac, lo, hi = proportion_interval(int((d < 0).sum()), n)
+            random = not (a in fixed and b in fixed)
+            frac, lo, hi = proportion_interval(int((d < 0).sum()), n) if random else (
+                float(np.mean(d < 0)), np.nan, np.nan)
             mean, mlo, mhi = mean_interval(d)
-            p = float(stats.wilcoxon(d).pvalue) if n > 0 and np.any(d != 0) else np.nan
+            p = float(stats.wilcoxon(d).pvalue) if random and n > 0 and np.any(d != 0) else np.nan
             key = key if isinstance(key, tuple) else (key,)
             rows.append({**dict(zip(others, key)), "a": a, "b": b, "metric": metric, "n_pairs": n,
-                         "a_beats_b": frac, "a_beats_b_lo": lo, "a_beats_b_hi": hi,
+                         "random": random, "a_beats_b": frac, "a_beats_b_lo": lo, "a_beats_b_hi": hi,
                          "mean_diff": mean, "mean_diff_lo": mlo, "mean_diff_hi": mhi, "wilcoxon_p": p})
     return pd.DataFrame(rows)

@@ -37,11 +37,20 @@ def metric_stats(values: pd.Series) -> dict[str, float]:
                 p99=float(np.percentile(x, 99)), max=float(np.max(x)))
 
 
+def is_random(runs: pd.DataFrame) -> bool:
+    """False for a case with no random input (the store's ``random`` column): one experiment,
+    whose outcome is a fact, not an estimate. A table without the column counts as random."""
+    return bool(runs["random"].any()) if "random" in runs else True
+
+
 def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str, Any]:
-    """The summary of one case's runs. Metric statistics are over the runs that ended ok."""
+    """The summary of one case's runs. Metric statistics are over the runs that ended ok; a case
+    with no random input gets its one run's values and no intervals."""
     n = len(runs)
+    random = is_random(runs)
     counts = runs["status"].value_counts()
-    row: dict[str, Any] = {"n": n, **{f"n_{s}": int(counts.get(s, 0)) for s in ("ok", "diverged", "error")}}
+    row: dict[str, Any] = {"n": n, "random": random,
+                           **{f"n_{s}": int(counts.get(s, 0)) for s in ("ok", "diverged", "error")}}
     ok = runs[runs["status"] == "ok"]
     for m in METRICS:
         row.update({f"{m}_{k}": v for k, v in metric_stats(ok[m]).items()})
@@ -55,7 +64,9 @@ def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str
         need = zero_failure_runs(reliability, confidence)
         tag = f"{reliability * 100:g}_{confidence * 100:g}"
         row[f"runs_for_{tag}"] = need
-        row[f"claim_{tag}"] = bool(n_fail == 0 and n >= need)
+        row[f"claim_{tag}"] = bool(random and n_fail == 0 and n >= need)
+    if not random:
+        row.update({k: np.nan for k in row if k.endswith(("_lo", "_hi")) or k == "success_lower_95"})
     return row
 
 

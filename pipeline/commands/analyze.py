@@ -9,7 +9,9 @@ import pyarrow as pa
 from analysis.tables import Analysis, analyze
 from pipeline.commands.run import Print
 from pipeline.commands.status import open_store
-from pipeline.spec.load import SpecError
+from pipeline.expand.runs import run_ids
+from pipeline.spec.load import SpecError, load_spec
+from pipeline.store.inventory import take_inventory
 from pipeline.store.store import Store, atomic_write_bytes, atomic_write_table
 
 
@@ -43,8 +45,12 @@ def headline(result: Analysis) -> list[str]:
 def analyze_store(store_dir: str | Path, jobs: int = 2, say: Print = print) -> Analysis:
     """Compute and write the analysis of a store; print what was written."""
     store = open_store(store_dir)
-    if not store.part_files():
-        raise SpecError(store.root, None, "holds no runs yet (pipeline run first)")
+    version = store.code_version()
+    inventory = take_inventory(store.scan(), run_ids(load_spec(store.spec_path)), version)
+    if not inventory.done:
+        stale = f"; {inventory.stale} rows of another code version are stale" if inventory.stale else ""
+        raise SpecError(store.root, None, f"holds no runs of its study at code version {version} yet{stale} "
+                                          "(pipeline run first)")
     result = analyze(store.root, jobs)
     for path in write_analysis(store, result):
         say(f"wrote {path}")

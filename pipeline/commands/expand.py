@@ -14,13 +14,22 @@ from pipeline.spec.load import load_spec
 def expand_study(spec_path: str | Path, jobs: int = 2, say: Print = print) -> pd.DataFrame:
     """Print (and return) one line per case; the last lines give counts and time estimates."""
     spec = load_spec(spec_path)
-    table = pd.DataFrame([{"case_id": case_id, **case} for case_id, case in cases(spec)])
+    found = cases(spec)
+    table = pd.DataFrame([{"case_id": c.case_id, **c.values, "random": c.random, "runs": c.replicates}
+                          for c in found])
     with pd.option_context("display.max_rows", 200, "display.width", 160):
         say(table.to_string(index=False))
     seconds = estimated_seconds(spec)
     dispersed = ", ".join(f"{d.name} ~ {d.dist}{dict(d.args)}{' per axis' if d.per_axis else ''}"
                           for d in spec.dispersions) or "none"
-    say(f"{spec.name}: {len(table)} cases x {spec.replicates} replicates = {len(table) * spec.replicates} runs")
+    fixed = [c for c in found if not c.random]
+    runs = sum(c.replicates for c in found)
+    once = f", {len(fixed)} of them run once" if fixed else ""
+    say(f"{spec.name}: {len(found)} cases x {spec.replicates} replicates{once} = {runs} runs")
+    if fixed:
+        saved = len(fixed) * (spec.replicates - 1)
+        say(f"{len(fixed)} of {len(found)} cases have no random input (no dispersion, no noise): each is "
+            f"one experiment, run once, which saves {saved} of {len(found) * spec.replicates} runs")
     say(f"dispersions: {dispersed}")
     say(f"estimated compute: {seconds:.1f} s on one core, {seconds / jobs:.1f} s on {jobs} workers")
     return table

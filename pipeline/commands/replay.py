@@ -12,6 +12,8 @@ from pipeline.execute.worker import run_one
 from pipeline.expand.runs import expand
 from pipeline.spec.load import SpecError, load_spec
 from pipeline.store.columns import METRIC_COLUMNS
+from pipeline.store.inventory import study_rows
+from pipeline.version import CODE_VERSION
 
 CHECKED = ("status", "cause", "t_end_s") + METRIC_COLUMNS
 
@@ -31,10 +33,13 @@ def replay_run(store_dir: str | Path, run_id: str, trace_hz: int | None = None, 
     run = next((r for r in expand(spec) if r.run_id == run_id), None)
     if run is None:
         raise SpecError(store.root, "run_id", f"{run_id!r} is not a run of study {spec.name!r}")
-    rows = store.read_runs()
-    stored = rows[rows["run_id"] == run_id]
+    version = store.code_version()
+    stored = study_rows(store.read_runs(), {run_id}, version)
     if stored.empty:
         raise SpecError(store.root, "run_id", f"{run_id!r} has not been run yet (pipeline run first)")
+    if version != CODE_VERSION:
+        say(f"the store's rows were made by code version {version}; this code is {CODE_VERSION}, "
+            "so the replay may differ")
     old = stored.iloc[0].to_dict()
     hz = trace_hz or spec.trace_hz
     if run.params and run.params.dynamics_hz % hz:

@@ -8,9 +8,11 @@ from typing import Any, Callable
 import pandas as pd
 
 from pipeline.execute.runner import execute
-from pipeline.expand.runs import case_label, cases, estimated_seconds, expand
+from pipeline.expand.runs import case_label, cases, estimated_seconds, expand, run_ids
 from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
+from pipeline.store.inventory import Inventory, study_rows, take_inventory
 from pipeline.store.store import Store
+from pipeline.version import CODE_VERSION
 
 Print = Callable[[str], None]
 
@@ -32,18 +34,16 @@ def flatten(doc: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def check_frozen(store: Store, spec: Spec, say: Print) -> None:
-    """Freeze the spec on first use; later, accept it only if it keeps every stored run's id."""
-    new_doc = resolved_document(spec)
+def spec_change(store: Store, spec: Spec) -> str | None:
+    """What the spec changes in the frozen study ("" when nothing, None for a new store); raises
+    SpecError when it would change a stored run (only adding runs is allowed)."""
     if not store.exists():
-        store.freeze(new_doc)
-        return
+        return None
     frozen = load_spec(store.spec_path)
-    old_doc = resolved_document(frozen)
+    old_doc, new_doc = resolved_document(frozen), resolved_document(spec)
     if old_doc == new_doc:
-        return
-    old_ids = {r.run_id for r in expand(frozen)}
-    new_ids = {r.run_id for r in expand(spec)}
+        return ""
+    old_ids, new_ids = run_ids(frozen), run_ids(spec)
     old_flat, new_flat = flatten(old_doc), flatten(new_doc)
     changed = sorted(k for k in old_flat.keys() | new_flat.keys() if old_flat.get(k) != new_flat.get(k))
     if not old_ids <= new_ids:
@@ -51,14 +51,27 @@ def check_frozen(store: Store, spec: Spec, say: Print) -> None:
                         f"differs from the study frozen in {store.spec_path} (changed: {', '.join(changed)}), "
                         f"which would change {len(old_ids - new_ids)} of its runs; only adding runs "
                         "(more replicates, more sweep values) is allowed; use --store for a new store")
-    store.freeze(new_doc)
-    say(f"spec adds {len(new_ids - old_ids)} runs to the frozen study (changed: {', '.join(changed)})")
+    return f"spec adds {len(new_ids - old_ids)} runs to the frozen study (changed: {', '.join(changed)})"
+
+
+def check_version(store: Store, inventory: Inventory, rerun_stale: bool) -> bool:
+    """True when the store holds rows of another code version (or records one) and --rerun-stale
+    asks to redo them; refuses (SpecError, exit 2) when it does not ask."""
+    recorded = store.code_version() if store.exists() else CODE_VERSION
+    if recorded == CODE_VERSION and not inventory.stale:
+        return False
+    if rerun_stale:
+        return True
+    versions = ", ".join(sorted({recorded, *inventory.stale_versions} - {CODE_VERSION}))
+    raise SpecError(store.root, "code_version",
+                    f"holds rows made by code version {versions}; this code is {CODE_VERSION}. Use "
+                    "--store DIR for a new store, or --rerun-stale to set the stale rows aside "
+                    f"({store.stale}) and redo them")
 
 
 def summary_table(spec: Spec, rows: pd.DataFrame) -> pd.DataFrame:
     """Per case: runs stored, ok / diverged / error counts and mean MSE x, y, z."""
-    labels = {case_id: case_label(case) for case_id, case in cases(spec)}
-    rows = rows[rows["case_id"].isin(labels)]
+    labels = {c.case_id: case_label(c.values) for c in cases(spec)}
     g = rows.groupby("case_id", sort=False)
     out = pd.DataFrame({"n": g.size()})
     for status in ("ok", "diverged", "error"):
@@ -72,30 +85,42 @@ def summary_table(spec: Spec, rows: pd.DataFrame) -> pd.DataFrame:
 
 def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: int = 2,
               backend: str = "loky", scheduler: str | None = None, quiet: bool = False,
-              say: Print = print) -> Store:
+              rerun_stale: bool = False, say: Print = print) -> Store:
     """Run every missing run of the spec into its store and print the summary; return the store.
 
+    Nothing is written before the spec, the store's folder and the code version are checked.
     Runs are expanded as the workers take them, so memory does not grow with the study.
     """
     spec = load_spec(spec_path)
     store = Store(store_dir or default_store(spec))
     with store.locked():
-        check_frozen(store, spec, say)
+        change = spec_change(store, spec)
+        expected = run_ids(spec)
+        inventory = take_inventory(store.scan(), expected, CODE_VERSION)
+        rerun = check_version(store, inventory, rerun_stale)
+        if rerun:  # the checks are passed: from here on the store is written
+            store.set_aside(list(inventory.stale_files))
+            say(f"set aside {len(inventory.stale_files)} chunk(s) of {inventory.stale} stale rows in {store.stale}")
+        if change != "" or rerun:
+            store.freeze(resolved_document(spec))
+        if change:
+            say(change)
         store.remove_temporaries()
-        scan = store.scan()
-        for path, why in scan.corrupt:
+        stored = store.scan()
+        for path, why in stored.corrupt:
             say(f"corrupt chunk {path.name} ({why}): moved to {store.quarantine(path).name}; its runs are redone")
-        total = spec.replicates * len(spec.case_values())
-        todo = total - len(scan.run_ids)  # a store holds only runs of its (frozen) spec
+        inventory = take_inventory(stored, expected, CODE_VERSION)
+        todo = inventory.missing
         where = f"the dask cluster at {scheduler}" if backend == "dask" else f"{jobs} worker(s)"
-        say(f"{spec.name}: {total} runs, {len(scan.run_ids)} already stored, running {todo} on {where}")
+        say(f"{spec.name}: {len(expected)} runs, {len(inventory.done)} already stored, running {len(todo)} on {where}")
         if todo:
-            missing = (r for r in expand(spec) if r.run_id not in scan.run_ids)
-            execute(missing, todo, estimated_seconds(spec) / total, store, spec.trace_hz, jobs, backend,
-                    scheduler, quiet)
+            missing = (r for r in expand(spec) if r.run_id in todo)
+            execute(missing, len(todo), estimated_seconds(spec) / len(expected), store, spec.trace_hz, jobs,
+                    backend, scheduler, quiet)
     with pd.option_context("display.width", 160, "display.max_columns", 20,
                            "display.float_format", "{:.4g}".format):
-        rows = store.read_runs(["case_id", "status", "mse_x", "mse_y", "mse_z"])
+        rows = study_rows(store.read_runs(["run_id", "code_version", "case_id", "status", "mse_x", "mse_y",
+                                           "mse_z"]), expected, CODE_VERSION)
         say(summary_table(spec, rows).to_string())
     say(f"store: {store.root}")
     return store

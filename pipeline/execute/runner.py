@@ -22,6 +22,7 @@ from pipeline.execute.worker import Outcome, run_batch
 from pipeline.expand.run import Run
 from pipeline.store.columns import table
 from pipeline.store.store import Store
+from pipeline.version import CODE_VERSION, VersionMismatch
 
 BATCH_SECONDS = 0.5  # compute per dispatched task: loky's ~2 ms dispatch is then < 1%
 CHUNK_ROWS = 500  # rows per Parquet chunk at most
@@ -51,7 +52,12 @@ class ChunkWriter:
         self.written = 0
 
     def add(self, outcomes: list[Outcome]) -> None:
-        """Take a finished batch; write a chunk when enough rows or time have gathered."""
+        """Take a finished batch; write a chunk when enough rows or time have gathered. A batch
+        made by another code version (a dask worker with other sources) stops the study."""
+        versions = {row["code_version"] for row, _ in outcomes} - {CODE_VERSION}
+        if versions:
+            raise VersionMismatch(f"a worker runs code version {', '.join(sorted(versions))}, this "
+                                     f"pipeline {CODE_VERSION}: install the same sources on every worker")
         for row, trace in outcomes:
             if trace is not None:
                 self.store.write_trace(row["run_id"], trace)

@@ -20,6 +20,7 @@ class Run:
     params: RunParams | None  # None when no valid dispersion draw was found
     problem: str  # why params is None
     keep_trace: bool
+    random: bool  # False: its case has no dispersion and no noise, so it is run once
 
     @property
     def snr_db(self) -> float:

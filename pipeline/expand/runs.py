@@ -3,15 +3,16 @@
 Replicate r of every case gets the same seed, from (study seed, r) through
 ``numpy.random.SeedSequence``, hence the same dispersion draw and the same
 noise stream: comparisons between cases are paired (common random numbers).
-A run's id hashes its resolved parameters and seed, so it does not depend on
-the sweep's order, the worker count or the other runs.
+A case with no random input (no dispersion, no noise) is one experiment and
+gets replicate 0 only. A run's id hashes its resolved parameters and seed, so
+it does not depend on the sweep's order, the worker count or the other runs.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import fields
+from dataclasses import dataclass
 from typing import Any, Iterator
 
 import numpy as np
@@ -23,6 +24,17 @@ from pipeline.spec.load import Spec, case_params
 
 DRAW_TRIES = 100  # joint draws tried per replicate before a run is recorded as an error
 STEP_SECONDS = 1.45e-7  # one core's time per dynamics step (benchmarks/bench_sim.py)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One combination of the sweep: its id, swept values, parameters before dispersion, runs."""
+
+    case_id: str
+    values: dict[str, Any]
+    params: RunParams  # the case's parameters with seed 0 and no dispersion drawn
+    random: bool  # some input is random: a dispersion or noise
+    replicates: int  # the spec's replicates, or 1 for a case with no random input
 
 
 def digest(values: dict[str, Any], n: int) -> str:
@@ -37,39 +49,45 @@ def replicate_seed(study_seed: int, replicate: int) -> int:
     return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
-def resolve(base: dict[str, Any], seed: int, spec: Spec) -> tuple[RunParams | None, str]:
+def resolve(case: Case, seed: int, spec: Spec) -> tuple[RunParams | None, str]:
     """Run parameters of one (case, replicate): the first joint draw that gives a valid vehicle."""
     if not spec.dispersions:
-        return RunParams(**base, seed=seed), ""
+        return case.params.replace(seed=seed), ""
     last = ""
     for draw in draw_all(spec.dispersions, seed, DRAW_TRIES):
         try:
-            return RunParams(**{**base, **draw}, seed=seed), ""
+            return case.params.replace(**draw, seed=seed), ""
         except ParamError as err:
             last = str(err)
     return None, f"no valid dispersion draw in {DRAW_TRIES} tries; last: {last}"
 
 
-def cases(spec: Spec) -> list[tuple[str, dict[str, Any]]]:
-    """(case id, swept values) of every case, in the spec's order."""
+def cases(spec: Spec) -> list[Case]:
+    """Every case of the study, in the spec's order."""
     out = []
-    for case in spec.case_values():
-        base = case_params(spec.fixed, case)
-        out.append((digest(base | {"_dispersions": repr(spec.dispersions)}, 12), case))
+    for values in spec.case_values():
+        params = RunParams(**case_params(spec.fixed, values))
+        random = bool(spec.dispersions) or not params.noise_free
+        case_id = digest(params.identity(seed=False) | {"_dispersions": repr(spec.dispersions)}, 12)
+        out.append(Case(case_id, values, params, random, spec.replicates if random else 1))
     return out
 
 
 def expand(spec: Spec) -> Iterator[Run]:
     """Every run of the study, case by case, replicate by replicate, made as it is asked for."""
     seeds = [replicate_seed(spec.seed, r) for r in range(spec.replicates)]
-    for case_id, case in cases(spec):
-        base = case_params(spec.fixed, case)
-        for r, seed in enumerate(seeds):
-            params, problem = resolve(base, seed, spec)
-            identity = ({f.name: getattr(params, f.name) for f in fields(params)} if params
-                        else {"case": case_id, "seed": seed, "problem": problem})
-            yield Run(digest(identity, 16), case_id, case, r, params, problem,
-                      keep_trace=r < spec.trace_replicates)
+    for case in cases(spec):
+        for r in range(case.replicates):
+            params, problem = resolve(case, seeds[r], spec)
+            identity = (params.identity() if params
+                        else {"case": case.case_id, "seed": seeds[r], "problem": problem})
+            yield Run(digest(identity, 16), case.case_id, case.values, r, params, problem,
+                      keep_trace=r < spec.trace_replicates, random=case.random)
+
+
+def run_ids(spec: Spec) -> set[str]:
+    """The ids of every run of the study: what `run`, `status` and `analyze` count against."""
+    return {r.run_id for r in expand(spec)}
 
 
 def case_label(case: dict[str, Any]) -> str:
@@ -79,9 +97,4 @@ def case_label(case: dict[str, Any]) -> str:
 
 def estimated_seconds(spec: Spec) -> float:
     """One core's compute time for the whole study, from the step count and the benchmark rate."""
-    total = 0.0
-    for case in spec.case_values():
-        p = RunParams(**case_params(spec.fixed, case))
-        total += p.duration_s * p.dynamics_hz * STEP_SECONDS
-    return total * spec.replicates
-
+    return sum(c.params.duration_s * c.params.dynamics_hz * STEP_SECONDS * c.replicates for c in cases(spec))

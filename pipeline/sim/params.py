@@ -96,6 +96,20 @@ class RunParams:
         if problems:
             raise ParamError(*problems[0])
 
+    @property
+    def noise_free(self) -> bool:
+        """True when no noise group has a sigma (SNR inf and no absolute sigma, or a sigma of 0)."""
+        groups = ((self.position_sigma_m, self.sensor_snr_db), (self.velocity_sigma_m_s, self.sensor_snr_db),
+                  (self.angle_sigma_rad, self.sensor_snr_db), (self.rate_sigma_rad_s, self.sensor_snr_db),
+                  (self.thrust_sigma_n, self.thruster_snr_db))
+        return all(sigma == 0.0 if sigma is not None else math.isinf(snr) for sigma, snr in groups)
+
+    def identity(self, seed: bool = True) -> dict[str, Any]:
+        """The fields that differ from their defaults (and the seed): what run and case ids hash,
+        so that a new parameter added at its default changes no stored id."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if (f.name == "seed" and seed) or (f.name != "seed" and getattr(self, f.name) != f.default)}
+
     def replace(self, **changes: Any) -> RunParams:
         """A copy with some fields changed (validated again)."""
         values = {f.name: getattr(self, f.name) for f in fields(self)}

@@ -25,7 +25,8 @@ KIND_ALIASES = {"controller": "controller", "trajectory": "trajectory"}  # [tabl
 SNR_DB = "snr_db"  # sets sensor_snr_db and thruster_snr_db
 STUDY_KEYS = {"name", "description", "seed", "replicates"}
 TRACE_KEYS = {"hz", "replicates"}
-TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", *PARAM_TABLES]
+PROVENANCE = "provenance"  # what a store records of the code (study.toml); ignored in a spec
+TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", PROVENANCE, *PARAM_TABLES]
 METRICS = [m for m in METRIC_NAMES if m != "status_code"]
 MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
 DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, **MARGIN_REQUIREMENTS}
@@ -69,14 +70,22 @@ def suggest(key: str, allowed: list[str]) -> str:
 
 
 def read_toml(path: Path) -> dict[str, Any]:
-    """The parsed TOML document, or a SpecError that says why it cannot be read."""
+    """The parsed TOML document (a UTF-8 byte-order mark, as some editors write, is skipped),
+    or a SpecError that says why it cannot be read."""
     try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
+        data = path.read_bytes()
     except FileNotFoundError:
         raise SpecError(path, None, "no such file") from None
     except IsADirectoryError:
         raise SpecError(path, None, "is a folder, not a spec file") from None
+    except OSError as err:
+        raise SpecError(path, None, f"cannot be read: {err.strerror}") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise SpecError(path, None, f"is not UTF-8 text (byte {err.start})") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SpecError(path, None, f"not valid TOML: {err}") from None
 
@@ -252,6 +261,32 @@ def parse_traces(path: Path, doc: dict[str, Any]) -> tuple[int, int]:
     return hz, reps
 
 
+def claims(name: str) -> set[str]:
+    """The run parameters a spec name sets: snr_db sets both SNRs."""
+    return {"sensor_snr_db", "thruster_snr_db"} if name == SNR_DB else {name}
+
+
+def table_key(name: str) -> str:
+    """The spec key of a parameter given in its table (``controller`` is ``controller.kind``)."""
+    if name == SNR_DB:
+        return f"noise.{SNR_DB}"
+    table = PARAMS[name].metadata["table"]
+    return f"{table}.{'kind' if KIND_ALIASES.get(table) == name else name}"
+
+
+def check_one_place(path: Path, fixed: dict[str, Any], sweep: dict[str, list[Any]],
+                    dispersions: dict[str, Any]) -> None:
+    """A parameter is fixed, swept or dispersed, in one place only; anything else is ambiguous."""
+    given = ([(table_key(n), n) for n in fixed] + [(f"sweep.{n}", n) for n in sweep]
+             + [(f"dispersions.{n}", n) for n in dispersions])
+    for i, (key, name) in enumerate(given):
+        for earlier, other in given[:i]:
+            if claims(name) & claims(other):
+                raise SpecError(path, key, f"is ambiguous: it sets {', '.join(sorted(claims(name) & claims(other)))}"
+                                           f", as {earlier} does; a parameter is fixed, swept or dispersed, "
+                                           "in one place only (snr_db sets both SNRs)")
+
+
 def resolve_snr(fixed: dict[str, Any]) -> None:
     """snr_db sets both sensor_snr_db and thruster_snr_db unless they are given."""
     snr = fixed.pop(SNR_DB, None)
@@ -277,17 +312,22 @@ def spec_key(name: str, case: dict[str, Any]) -> str:
         return f"sweep.{name}"
     if name.endswith("_snr_db") and SNR_DB in case:
         return f"sweep.{SNR_DB}"
-    table = PARAMS[name].metadata["table"]
-    return f"{table}.{'kind' if KIND_ALIASES.get(table) == name else name}"
+    return table_key(name)
 
 
 def check_cases(path: Path, spec: Spec) -> None:
-    """Every case must make valid run parameters; the error names the swept or fixed key at fault."""
+    """Every case must make valid run parameters, distinct from every other case's; the error
+    names the swept or fixed key at fault."""
+    seen: dict[RunParams, dict[str, Any]] = {}
     for case in spec.case_values():
         try:
-            RunParams(**case_params(spec.fixed, case))
+            params = RunParams(**case_params(spec.fixed, case))
         except ParamError as err:
             raise SpecError(path, spec_key(err.name, case), err.message) from None
+        if params in seen:
+            raise SpecError(path, "sweep", f"cases {seen[params]} and {case} are the same run parameters "
+                                           "(a value listed twice in another form?)")
+        seen[params] = case
         hz = case.get("dynamics_hz", spec.fixed.get("dynamics_hz", PARAMS["dynamics_hz"].default))
         if spec.trace_replicates and hz % spec.trace_hz:
             raise SpecError(path, "traces.hz", f"must divide dynamics_hz = {hz}, got {spec.trace_hz}")
@@ -302,15 +342,13 @@ def load_spec(path: str | Path) -> Spec:
             raise SpecError(path, table, "unknown table" + suggest(table, TOP_TABLES))
     name, description, seed, replicates = parse_study(path, doc)
     fixed = parse_parameter_tables(path, doc)
-    resolve_snr(fixed)
     sweep = parse_sweep(path, doc)
     dispersions = doc.get("dispersions", {})
     if not isinstance(dispersions, dict):
         raise SpecError(path, "dispersions", "must be a table")
+    check_one_place(path, fixed, sweep, dispersions)
+    resolve_snr(fixed)
     parsed = tuple(parse_dispersion(path, n, t) for n, t in dispersions.items())
-    both = [d.name for d in parsed if d.name in sweep]
-    if both:
-        raise SpecError(path, f"dispersions.{both[0]}", "is also swept; a parameter is fixed, swept or dispersed")
     trace_hz, trace_reps = parse_traces(path, doc)
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
                 parse_requirements(path, doc), trace_hz, trace_reps)
@@ -319,12 +357,14 @@ def load_spec(path: str | Path) -> Spec:
 
 
 def resolved_document(spec: Spec) -> dict[str, Any]:
-    """The spec with every default filled in: what study.toml freezes at the first run."""
+    """The spec with every default filled in (but for what is swept or dispersed): what
+    study.toml freezes at the first run, itself a valid spec."""
     doc: dict[str, Any] = {"study": {"name": spec.name, "description": spec.description,
                                      "seed": spec.seed, "replicates": spec.replicates}}
+    varied = set().union(*(claims(n) for n in [*spec.sweep, *(d.name for d in spec.dispersions)]))
     for name, f in PARAMS.items():
         value = spec.fixed.get(name, f.default)
-        if value is None:
+        if value is None or name in varied:
             continue
         table = f.metadata["table"]
         key = "kind" if KIND_ALIASES.get(table) == name else name

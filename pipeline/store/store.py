@@ -3,15 +3,16 @@
 Chunks are written to a hidden temporary name and renamed into place, so a
 crash at any instant leaves only whole files; hidden (. and _) files are
 skipped by pandas/pyarrow readers. A lock file keeps one ``pipeline run`` per
-store.
+store. study.toml records the code version that makes the rows; chunks of
+another version are moved to stale/ when a run redoes them.
 """
 
 from __future__ import annotations
 
 import fcntl
 import os
+import tomllib
 import uuid
-from collections import Counter
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,22 +20,27 @@ from typing import Iterator
 
 import pandas as pd
 import pyarrow as pa
+import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import tomli_w
 
 from pipeline.store.columns import SCHEMA
+from pipeline.version import CODE_VERSION, installed
 
 
 class StoreBusy(RuntimeError):
     """Another process holds the store's lock."""
 
 
-@dataclass(frozen=True)
-class PartScan:
-    """What the run chunks hold: the ids of whole files and the files that cannot be read."""
+class StorePathError(ValueError):
+    """The store's folder cannot be one: a file, a folder of other things, or not creatable."""
 
-    run_ids: set[str]
-    statuses: Counter  # rows by status
+
+@dataclass(frozen=True)
+class StoredRows:
+    """The identity of every readable stored row, and the chunk files that cannot be read."""
+
+    rows: pd.DataFrame  # run_id, code_version (None in a chunk older than the column), status, file
     corrupt: list[tuple[Path, str]]
 
 
@@ -46,16 +52,36 @@ class Store:
         self.runs = self.root / "runs"
         self.traces = self.root / "traces"
         self.analysis = self.root / "analysis"
+        self.stale = self.root / "stale"
         self.spec_path = self.root / "study.toml"
 
     def exists(self) -> bool:
         """True when a study has been frozen here."""
         return self.spec_path.is_file()
 
+    def create(self) -> None:
+        """Make the store's folder, or raise StorePathError saying in one line why it cannot be."""
+        where = f"--store {self.root}"
+        if self.root.exists() and not self.root.is_dir():
+            raise StorePathError(f"{where}: is a file, not a store folder")
+        if self.root.is_dir() and not self.exists():
+            others = [p.name for p in self.root.iterdir() if not p.name.startswith(".")]
+            if others:
+                raise StorePathError(f"{where}: is a folder of other files ({', '.join(sorted(others)[:3])}"
+                                     f"{', ...' if len(others) > 3 else ''}) with no study.toml; give a new "
+                                     "or empty folder")
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            probe = self.root / f".probe.{os.getpid()}"
+            probe.touch()
+            probe.unlink()
+        except OSError as err:
+            raise StorePathError(f"{where}: cannot be created or written ({err.strerror})") from None
+
     @contextmanager
     def locked(self) -> Iterator[None]:
         """Hold the store's lock (released by the OS even if the process is killed)."""
-        self.root.mkdir(parents=True, exist_ok=True)
+        self.create()
         with open(self.root / ".lock", "a+") as f:
             try:
                 fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -72,9 +98,17 @@ class Store:
                 f.truncate(0)
 
     def freeze(self, document: dict) -> None:
-        """Write study.toml (atomically)."""
+        """Write study.toml (atomically) with the provenance of this code: the version that makes
+        the rows, and the libraries beside it."""
+        provenance = {"code_version": CODE_VERSION,
+                      **{lib: installed(lib) for lib in ("numpy", "numba", "scipy", "lander-mc")}}
         self.root.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(self.spec_path, tomli_w.dumps(document).encode())
+        atomic_write_bytes(self.spec_path, tomli_w.dumps({**document, "provenance": provenance}).encode())
+
+    def code_version(self) -> str:
+        """The code version study.toml records ("unknown" for a store older than provenance)."""
+        with open(self.spec_path, "rb") as f:
+            return str(tomllib.load(f).get("provenance", {}).get("code_version", "unknown"))
 
     def part_files(self) -> list[Path]:
         """The visible chunk files of runs/, in name order."""
@@ -82,26 +116,35 @@ class Store:
             return []
         return sorted(p for p in self.runs.glob("*.parquet") if not p.name.startswith((".", "_")))
 
-    def scan(self) -> PartScan:
+    def scan(self) -> StoredRows:
         """Read every chunk whole; a file that fails to read (truncated, corrupt) is reported."""
-        ids: set[str] = set()
-        statuses: Counter = Counter()
+        parts = []
         corrupt = []
         for path in self.part_files():
             try:
-                t = pq.read_table(path, schema=SCHEMA)
+                t = pq.read_table(path)
             except (OSError, pa.ArrowException) as err:
                 corrupt.append((path, str(err).splitlines()[0]))
                 continue
-            ids.update(t.column("run_id").to_pylist())
-            statuses.update(t.column("status").to_pylist())
-        return PartScan(ids, statuses, corrupt)
+            n = t.num_rows
+            version = t.column("code_version").to_pylist() if "code_version" in t.column_names else [None] * n
+            parts.append(pd.DataFrame({"run_id": t.column("run_id").to_pylist(), "code_version": version,
+                                       "status": t.column("status").to_pylist(), "file": [path] * n}))
+        rows = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(
+            columns=["run_id", "code_version", "status", "file"])
+        return StoredRows(rows, corrupt)
 
     def quarantine(self, path: Path) -> Path:
         """Hide a corrupt chunk from readers (kept for inspection as _corrupt.<name>)."""
         target = path.with_name(f"_corrupt.{path.name}")
         os.replace(path, target)
         return target
+
+    def set_aside(self, paths: list[Path]) -> None:
+        """Move chunks out of runs/ into stale/ (kept, never deleted; no reader of runs/ sees them)."""
+        self.stale.mkdir(parents=True, exist_ok=True)
+        for path in paths:
+            os.replace(path, self.stale / path.name)
 
     def remove_temporaries(self) -> None:
         """Delete half-written temporary files left by a killed run."""
@@ -125,11 +168,11 @@ class Store:
         return path
 
     def read_runs(self, columns: list[str] | None = None) -> pd.DataFrame:
-        """The stored rows (what ``pd.read_parquet(store/'runs')`` gives), or some of their columns."""
-        if not self.part_files():
-            empty = SCHEMA.empty_table()
-            return (empty.select(columns) if columns else empty).to_pandas()
-        return pd.read_parquet(self.runs, columns=columns)
+        """Every stored row in this code's schema (a column a chunk lacks reads as null)."""
+        files = self.part_files()
+        table = ds.dataset(files, schema=SCHEMA, format="parquet").to_table(columns=columns) if files \
+            else SCHEMA.empty_table().select(columns or SCHEMA.names)
+        return table.to_pandas()
 
 
 @contextmanager

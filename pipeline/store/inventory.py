@@ -1,0 +1,56 @@
+"""Which stored rows belong to a study: set arithmetic on run ids and code versions, never counts.
+
+A row belongs to the study of a store when its run id is a run of the frozen
+spec and its code version is the one study.toml records. `run`, `status` and
+`analyze` all count through here, so they agree on the same set of rows.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from pipeline.store.store import StoredRows
+
+
+@dataclass(frozen=True)
+class Inventory:
+    """The stored rows of a store set against the run ids of its spec and a code version."""
+
+    expected: set[str]  # run ids of the spec
+    done: set[str]  # ... stored by the code version
+    stale: int  # rows of the spec stored by another code version
+    stale_versions: tuple[str, ...]
+    stale_files: tuple[Path, ...]  # the chunks that hold them
+    foreign: int  # rows whose id is no run of the spec
+    duplicates: int  # rows of the study stored more than once
+    statuses: Counter  # the study's rows (one per done id) by status
+
+    @property
+    def missing(self) -> set[str]:
+        """Run ids of the spec with no row of the code version."""
+        return self.expected - self.done
+
+
+def take_inventory(stored: StoredRows, expected: set[str], version: str) -> Inventory:
+    """Set the stored rows against the spec's run ids and the code version."""
+    rows = stored.rows
+    of_spec = rows["run_id"].isin(expected)
+    current = of_spec & (rows["code_version"] == version)
+    stale = rows[of_spec & ~current]
+    done = rows[current].drop_duplicates("run_id")
+    return Inventory(
+        expected=set(expected), done=set(done["run_id"]), stale=len(stale),
+        stale_versions=tuple(sorted({v if isinstance(v, str) else "unknown" for v in stale["code_version"]})),
+        stale_files=tuple(dict.fromkeys(stale["file"])), foreign=int((~of_spec).sum()),
+        duplicates=int(current.sum()) - len(done), statuses=Counter(done["status"]))
+
+
+def study_rows(runs: pd.DataFrame, expected: set[str], version: str) -> pd.DataFrame:
+    """The rows of ``runs`` that belong to the study (one per run id), in run id order."""
+    keep = runs["run_id"].isin(expected) & (runs["code_version"] == version)
+    return (runs[keep].drop_duplicates("run_id").sort_values("run_id", kind="stable")
+            .reset_index(drop=True))

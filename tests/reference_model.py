@@ -1,0 +1,133 @@
+"""A slow, independent NumPy transcription of MODEL.md's laws, to test the compiled kernel against.
+
+Written from MODEL.md alone, never from the simulator's code: rotations are
+built from elementary axis rotations (and scipy's quaternions), the engine
+geometry from its formulas, the allocation from numpy's pseudo-inverse. The
+one refinement of docs/choices.md it follows: the weighted geometric law
+averages each Euler angle with the representative of its target nearest to it,
+so that yaw is never averaged across the +-pi seam.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+A3 = np.array([0.0, 0.0, 1.0])
+
+
+def rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def rotation(eta: np.ndarray) -> np.ndarray:
+    """R = Rz(psi) Rx(phi) Ry(theta) of ZXY Euler angles (phi, theta, psi)."""
+    return rz(eta[2]) @ rx(eta[0]) @ ry(eta[1])
+
+
+def euler(R: np.ndarray) -> np.ndarray:
+    """phi = asin(R32), theta = atan2(-R31, R33), psi = atan2(-R12, R22)."""
+    return np.array([math.asin(R[2, 1]), math.atan2(-R[2, 0], R[2, 2]), math.atan2(-R[0, 1], R[1, 1])])
+
+
+def wrap(a: float) -> float:
+    """An angle brought into (-pi, pi]."""
+    return float(np.angle(np.exp(1j * a)))
+
+
+def vee(S: np.ndarray) -> np.ndarray:
+    return np.array([S[2, 1], S[0, 2], S[1, 0]])
+
+
+def commanded_acceleration(meas: np.ndarray, ref: np.ndarray, g: dict) -> np.ndarray:
+    """x_d'' + K_d (x_d' - x') + K_p (x_d - x) per axis, K = diag(xy, xy, z)."""
+    kp = np.array([g["kp_xy"], g["kp_xy"], g["kp_z"]])
+    kd = np.array([g["kd_xy"], g["kd_xy"], g["kd_z"]])
+    return ref[6:9] + kd * (ref[3:6] - meas[3:6]) + kp * (ref[0:3] - meas[0:3])
+
+
+def position_law(kind: str, meas: np.ndarray, ref: np.ndarray, mass: float, grav: float,
+                 g: dict) -> tuple[float, np.ndarray, np.ndarray]:
+    """(u1, R_d, eta_d) of MODEL.md's position loops; meas = (x, v, eta, w), ref = (x_d, v_d, a_d, psi_d)."""
+    acc = commanded_acceleration(meas, ref, g)
+    psi_d = ref[9]
+    if kind == "linear":
+        u1 = mass * (grav + acc[2])
+        eta_d = np.array([(acc[0] * math.sin(psi_d) - acc[1] * math.cos(psi_d)) / grav,
+                          (acc[0] * math.cos(psi_d) + acc[1] * math.sin(psi_d)) / grav, psi_d])
+        return u1, rotation(eta_d), eta_d
+    F = mass * (acc + grav * A3)
+    b3d = F / np.linalg.norm(F)
+    b1c = np.array([math.cos(psi_d), math.sin(psi_d), 0.0])
+    b2d = np.cross(b3d, b1c)
+    b2d /= np.linalg.norm(b2d)
+    Rd = np.column_stack([np.cross(b2d, b3d), b2d, b3d])
+    eta_d = euler(Rd)
+    eta = meas[6:9]
+    if kind == "weighted_geometric":
+        nearest = eta + np.array([wrap(a) for a in eta_d - eta])  # eta_d's representative nearest eta
+        eta = (g["weight"] * eta + nearest) / (g["weight"] + 1.0)
+    return float(F @ (rotation(eta) @ A3)), Rd, eta_d
+
+
+def attitude_law(kind: str, meas: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray, J: np.ndarray,
+                 g: dict) -> np.ndarray:
+    """Body moments M of MODEL.md's attitude loops."""
+    w = meas[9:12]
+    if kind == "linear":
+        return J * np.array([g["kp_att"] * (eta_d[0] - meas[6]) - g["kd_att"] * w[0],
+                             g["kp_att"] * (eta_d[1] - meas[7]) - g["kd_att"] * w[1],
+                             g["kp_yaw"] * wrap(eta_d[2] - meas[8]) - g["kd_yaw"] * w[2]])
+    R = rotation(meas[6:9])
+    e_R = 0.5 * vee(Rd.T @ R - R.T @ Rd)
+    k_R = np.array([g["kp_att"], g["kp_att"], g["kp_yaw"]])
+    k_w = np.array([g["kd_att"], g["kd_att"], g["kd_yaw"]])
+    Jm = np.diag(J)
+    return Jm @ (-k_R * e_R - k_w * w) + np.cross(w, Jm @ w)
+
+
+def sigma(signal: np.ndarray, snr_db: float) -> float:
+    """rms(signal) 10^(-SNR/20), zero for SNR = inf."""
+    return 0.0 if math.isinf(snr_db) else math.sqrt(np.mean(signal ** 2)) * 10 ** (-snr_db / 20)
+
+
+def measurement(y: np.ndarray, snr_db: float, z: np.ndarray) -> np.ndarray:
+    """Position, velocity, ZXY angles, body rates of the 13-state y, each group with its noise."""
+    R = Rotation.from_quat(y[6:10], scalar_first=True).as_matrix()
+    groups = [y[0:3], y[3:6], euler(R), y[10:13]]
+    return np.concatenate([s + sigma(s, snr_db) * z[3 * i:3 * i + 3] for i, s in enumerate(groups)])
+
+
+def msl_allocation(radius=1.6, height=0.4, spread_deg=10.0, cant_deg=20.0) -> np.ndarray:
+    """MODEL.md's 4x8 B of the msl engines: column i = [d_i . b3 ; p_i x d_i]."""
+    cols = []
+    c = math.radians(cant_deg)
+    for i in range(8):
+        alpha = math.radians(45.0 + 90.0 * (i // 2))
+        a = alpha + (1 if i % 2 == 0 else -1) * math.radians(spread_deg)
+        p = np.array([radius * math.cos(a), radius * math.sin(a), height])
+        d = np.array([-math.sin(c) * math.cos(alpha), -math.sin(c) * math.sin(alpha), math.cos(c)])
+        cols.append(np.concatenate([[d[2]], np.cross(p, d)]))
+    return np.column_stack(cols)
+
+
+def thrusts(u1: float, M: np.ndarray, B: np.ndarray, t_min: float, t_max: float, snr_db: float,
+            z: np.ndarray) -> tuple[np.ndarray, bool]:
+    """B+ [u1, M], clipped (saturated if any was), noise on the clipped command, clipped again."""
+    cmd = np.linalg.pinv(B) @ np.concatenate([[u1], M])
+    saturated = bool(np.any((cmd < t_min) | (cmd > t_max)))
+    cmd = np.clip(cmd, t_min, t_max)
+    return np.clip(cmd + sigma(cmd, snr_db) * z, t_min, t_max), saturated

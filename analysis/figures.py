@@ -92,16 +92,13 @@ def kept_trace(a: Analysis, store: Path, controller: str, noisiest: bool) -> pd.
 
 def altitude_traces(a: Analysis, store: Path, folder: Path) -> Path | None:
     """Fig. 4: z(t) of each controller on the noise-free circle."""
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    drawn = False
-    for c in CONTROLLERS:
-        t = kept_trace(a, store, c, noisiest=False)
-        if not t.empty:
-            ax.plot(t["t"], t["z"], color=COLORS[c], label=f"{c} (SNR {t['snr_db'].iloc[0]:g} dB)")
-            drawn = True
-    if not drawn:
-        plt.close(fig)
+    kept = {c: kept_trace(a, store, c, noisiest=False) for c in CONTROLLERS}
+    kept = {c: t for c, t in kept.items() if not t.empty}
+    if not kept:
         return None
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for c, t in kept.items():
+        ax.plot(t["t"], t["z"], color=COLORS[c], label=f"{c} (SNR {t['snr_db'].iloc[0]:g} dB)")
     ax.plot(t["t"], t["z_d"], "k--", lw=1, label="desired")
     ax.set(xlabel="t (s)", ylabel="z (m)", title="Altitude on the circle (velocity jump at t = 0)")
     ax.legend(fontsize=8)

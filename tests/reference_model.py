@@ -106,7 +106,8 @@ def sigma(signal: np.ndarray, snr_db: float) -> float:
 
 def measurement(y: np.ndarray, snr_db: float, z: np.ndarray) -> np.ndarray:
     """Position, velocity, ZXY angles, body rates of the 13-state y, each group with its noise."""
-    R = Rotation.from_quat(y[6:10], scalar_first=True).as_matrix()
+    w, x, yq, z_ = y[6:10]
+    R = Rotation.from_quat([x, yq, z_, w]).as_matrix()  # scipy orders the scalar last
     groups = [y[0:3], y[3:6], euler(R), y[10:13]]
     return np.concatenate([s + sigma(s, snr_db) * z[3 * i:3 * i + 3] for i, s in enumerate(groups)])
 

@@ -3,13 +3,27 @@
 import numpy as np
 import pytest
 
+import reference_model
+
 from pipeline.sim.engines import EngineSet, msl_engines
 
 
-def test_allocation_pinv_is_a_right_inverse():
-    B = msl_engines().allocation_matrix()
-    assert B.shape == (4, 8)
-    np.testing.assert_allclose(B @ np.linalg.pinv(B), np.eye(4), atol=1e-12)
+def test_allocation_pinv_is_the_moore_penrose_inverse_of_model_md_b():
+    e = msl_engines()
+    B = reference_model.msl_allocation()  # transcribed from MODEL.md apart from the project's code
+    np.testing.assert_allclose(e.allocation_matrix(), B, atol=1e-12)
+    P = e.allocation_pinv()
+    assert P.shape == (8, 4)
+    # B has full row rank, so B+ = B^T (B B^T)^-1; and the four Penrose conditions hold
+    np.testing.assert_allclose(P, B.T @ np.linalg.inv(B @ B.T), atol=1e-12)
+    np.testing.assert_allclose(B @ P, np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(P @ B @ P, P, atol=1e-12)
+    np.testing.assert_allclose((P @ B).T, P @ B, atol=1e-12)
+    # the least-norm thrusts: adding any null-space direction of B makes them longer
+    w = np.array([7422.0, 150.0, -80.0, 40.0])
+    null = np.linalg.svd(B)[2][4:]
+    for v in null:
+        assert np.linalg.norm(P @ w + 0.1 * v) > np.linalg.norm(P @ w)
 
 
 def test_hover_thrust_is_98729_n_on_every_engine():

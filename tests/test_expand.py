@@ -102,3 +102,52 @@ def test_noise_free_cases_have_the_same_seed_so_noise_is_paired(tiny_spec):
     for r in runs:
         by_case.setdefault(r.case_id, []).append(r.params.seed)
     assert len({tuple(v) for v in by_case.values()}) == 1
+
+
+NOISE_SWEEP = """
+[study]
+name = "det"
+seed = 4
+replicates = 5
+[simulation]
+duration_s = 1.0
+[sweep]
+controller = ["linear", "geometric"]
+snr_db = [inf, 40.0]
+"""
+
+
+def test_a_case_without_random_input_is_one_experiment_run_once(write_spec, capsys):
+    from pipeline.commands.expand import expand_study
+
+    spec = load_spec(write_spec(NOISE_SWEEP))
+    runs = list(expand(spec))
+    by_snr = {}
+    for r in runs:
+        by_snr.setdefault(r.params.sensor_snr_db, []).append(r)
+    assert len(by_snr[np.inf]) == 2 and {r.replicate for r in by_snr[np.inf]} == {0}
+    assert not any(r.random for r in by_snr[np.inf])
+    assert len(by_snr[40.0]) == 10 and all(r.random for r in by_snr[40.0])
+    expand_study(spec.path)
+    out = capsys.readouterr().out
+    assert "4 cases x 5 replicates, 2 of them run once = 12 runs" in out
+    assert "saves 8 of 20 runs" in out
+
+
+def test_absolute_sigma_makes_a_case_random_and_zero_sigma_does_not(write_spec):
+    text = NOISE_SWEEP.replace("snr_db = [inf, 40.0]", "position_sigma_m = [0.0, 0.01]")
+    runs = list(expand(load_spec(write_spec(text))))
+    assert sorted(len([r for r in runs if r.params.position_sigma_m == s]) for s in (0.0, 0.01)) == [2, 10]
+
+
+def test_a_dispersion_makes_every_case_random(tiny_spec):
+    runs = list(expand(load_spec(tiny_spec(replicates=3))))
+    assert len(runs) == 12 and all(r.random for r in runs)
+
+
+def test_ids_ignore_parameters_given_at_their_default(write_spec):
+    plain = load_spec(write_spec(NOISE_SWEEP, "plain"))
+    explicit = load_spec(write_spec(NOISE_SWEEP + "[controller]\nkp_z = 0.64\nweight = 7.0\n", "explicit"))
+    assert [(r.run_id, r.case_id) for r in expand(plain)] == [(r.run_id, r.case_id) for r in expand(explicit)]
+    other = load_spec(write_spec(NOISE_SWEEP + "[controller]\nkp_z = 0.65\n", "other"))
+    assert not {r.run_id for r in expand(plain)} & {r.run_id for r in expand(other)}

@@ -1,8 +1,10 @@
 """Running studies into the store: reproducibility, errors as data, the frozen spec, lock, corruption."""
 
+import shutil
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -151,3 +153,88 @@ def test_expand_lists_cases_and_counts_and_writes_nothing(tiny_spec, tmp_path, m
     assert "mass_scale ~ uniform" in out and "estimated compute" in out
     assert out.count("weighted_geometric") == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("where", ["a file", "under a file", "a folder of other files", "not creatable"])
+def test_a_store_path_that_cannot_be_a_store_is_a_one_line_usage_error(tiny_spec, tmp_path, where):
+    spec = tiny_spec(replicates=1)
+    target = tmp_path / "target"
+    if where == "a file":
+        target.write_text("not a store")
+        store = target
+    elif where == "under a file":
+        target.write_text("not a store")
+        store = target / "store"
+    elif where == "a folder of other files":
+        target.mkdir()
+        (target / "thesis.tex").write_text("keep me")
+        store = target
+    else:
+        store = Path("/proc/lander-mc-store")  # not even root makes a folder here
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    result = cli("run", str(spec), "--store", str(store), "--quiet")
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.count("\n") == 1 and f"--store {store}" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert sorted(str(p) for p in tmp_path.rglob("*")) == before  # nothing written
+
+
+def test_run_status_and_analyze_agree_on_the_rows_of_the_spec(tiny_spec, write_spec, tmp_path, capsys):
+    import analysis
+    from pipeline.expand.runs import run_ids
+    from pipeline.spec import load_spec
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    run_study(tiny_spec(replicates=2), a, **QUIET)
+    other = write_spec(textwrap.dedent(TINY_OTHER), "other")
+    run_study(other, b, **QUIET)
+    for part in Store(b).part_files():  # rows of another spec land in a's runs/
+        shutil.copy(part, Store(a).runs / part.name)
+    counts = store_status(a, say=lambda s: None)
+    assert (counts["done"], counts["missing"], counts["foreign"]) == (8, 0, 6)
+    more = tiny_spec(replicates=3, name="more")
+    assert main(["run", str(more), "--store", str(a), "--quiet"]) == 0
+    assert "8 already stored, running 4" in capsys.readouterr().out
+    counts = store_status(a, say=lambda s: None)
+    assert (counts["expected"], counts["done"], counts["missing"], counts["foreign"]) == (12, 12, 0, 6)
+    runs = analysis.load(a)
+    assert set(runs["run_id"]) == run_ids(load_spec(more)) and len(runs) == 12
+    assert main(["analyze", str(a), "--jobs", "1"]) == 0
+    assert pd.read_csv(a / "analysis" / "summary.csv")["n"].sum() == 12
+
+
+TINY_OTHER = """
+[study]
+name = "other"
+seed = 99
+replicates = 1
+[simulation]
+duration_s = 1.0
+[noise]
+snr_db = 50.0
+[sweep]
+controller = ["linear", "geometric", "weighted_geometric"]
+kp_z = [0.5, 0.6]
+"""
+
+
+def test_a_custom_engine_geometry_is_stored_as_json_text(write_spec, tmp_path):
+    import json
+
+    from pipeline.sim.engines import msl_engines
+
+    e = msl_engines()
+    spec = write_spec(f"""
+        [study]
+        name = "custom"
+        [simulation]
+        duration_s = 0.5
+        [engines]
+        engine_geometry = "custom"
+        engine_positions_m = {e.positions.tolist()}
+        engine_directions = {e.directions.tolist()}
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    row = pd.read_parquet(tmp_path / "s" / "runs").iloc[0]
+    assert json.loads(row["engine_positions_m"]) == e.positions.tolist()
+    assert row["engine_geometry"] == "custom"

@@ -41,6 +41,19 @@ BAD = [
     (HEAD + "[traces]\nreplicates = 1\nhz = 3\n", "traces.hz", "divide"),
     (HEAD + "[plant]\ninertia_scale = [0.7, 0.7, 1.3]\n", "plant.inertia_scale", "triangle"),
     (HEAD + "this is = not toml [\n", None, "not valid TOML"),
+    # a parameter in two places is ambiguous (snr_db sets both SNRs)
+    (HEAD + "[noise]\nsnr_db = 80.0\n[sweep]\nsnr_db = [inf, 40.0]\n", "sweep.snr_db", "one place only"),
+    (HEAD + "[noise]\nsensor_snr_db = 60.0\n[sweep]\nsnr_db = [inf, 40.0]\n", "sweep.snr_db", "sensor_snr_db"),
+    (HEAD + "[noise]\nsnr_db = 80.0\nthruster_snr_db = 60.0\n", "noise.thruster_snr_db", "noise.snr_db"),
+    (HEAD + "[sweep]\nsnr_db = [inf, 40.0]\nsensor_snr_db = [90.0, 80.0]\n", "sweep.sensor_snr_db", "sweep.snr_db"),
+    (HEAD + "[controller]\nkind = 'linear'\n[sweep]\ncontroller = ['linear', 'geometric']\n", "sweep.controller",
+     "controller.kind"),
+    (HEAD + "[plant]\nmass_scale = 1.1\n[dispersions]\nmass_scale = { dist = 'uniform', low = 0.9, high = 1.1 }\n",
+     "dispersions.mass_scale", "plant.mass_scale"),
+    (HEAD + "[noise]\nsnr_db = 60.0\n[dispersions]\nsensor_snr_db = { dist = 'uniform', low = 30.0, high = 90.0 }\n",
+     "dispersions.sensor_snr_db", "noise.snr_db"),
+    (HEAD + "[sweep]\ninertia_scale = [1.0, [1.0, 1.0, 1.0]]\n", "sweep", "same run parameters"),
+    ("[study]\nname = 'bad'\nreplicates = 1\n[vehicle]\nmass_kg = 2000.0\nmass_kg = 2100.0\n", None, "not valid TOML"),
 ]
 
 
@@ -60,6 +73,17 @@ def test_bad_spec_exits_2_naming_file_and_key_and_writes_nothing(tmp_path, monke
     assert allowed in err
     assert "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # no data/ folder, nothing
+
+
+def test_a_spec_saved_with_a_byte_order_mark_is_read(tmp_path, capsys):
+    spec = tmp_path / "bom.toml"
+    spec.write_bytes(b"\xef\xbb\xbf" + (HEAD + "[simulation]\nduration_s = 0.5\n").encode())
+    assert main(["expand", str(spec)]) == 0
+    assert "bad: 1 cases x 2 replicates, 1 of them run once = 1 runs" in capsys.readouterr().out
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes((HEAD + "description = 'caf\xe9'\n").encode("latin-1"))
+    assert main(["expand", str(latin)]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
 
 
 def test_a_missing_spec_file_is_a_usage_error(tmp_path, capsys):

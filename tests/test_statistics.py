@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from analysis.stats.intervals import (mean_interval, proportion_interval, spearman_interval,
                                       success_lower_bound, zero_failure_runs)
@@ -34,12 +35,27 @@ def test_mean_interval_is_the_t_interval():
     assert mean_interval(np.full(5, 0.3)) == (0.3, 0.3, 0.3)
 
 
-def test_spearman_interval_covers_a_known_monotone_relation():
-    rng = np.random.default_rng(0)
-    x = rng.uniform(size=500)
-    rho, lo, hi, p = spearman_interval(x, x + 0.3 * rng.normal(size=500))
-    assert 0.6 < lo < rho < hi < 0.8 and p < 1e-20
-    assert math.isnan(spearman_interval(np.ones(10), x[:10])[0])
+def test_spearman_interval_has_its_coverage_where_the_plain_fisher_error_falls_short():
+    """Bonett and Wright's standard error holds 95% coverage of a strong rank correlation at small n;
+    the plain 1 / sqrt(n - 3) would cover about 89.5% here. Truth: rho_s = 6 / pi asin(r / 2) (normal)."""
+    r, n, reps = 0.95, 20, 3000
+    truth = 6 / math.pi * math.asin(r / 2)
+    rng = np.random.default_rng(1)
+    cov = [[1, r], [r, 1]]
+    hits, plain_hits = 0, 0
+    for _ in range(reps):
+        x, y = rng.multivariate_normal([0, 0], cov, size=n).T
+        rho, lo, hi, _ = spearman_interval(x, y)
+        hits += lo <= truth <= hi
+        half = 1.959963984540054 / math.sqrt(n - 3)
+        plain_hits += math.tanh(math.atanh(rho) - half) <= truth <= math.tanh(math.atanh(rho) + half)
+    assert 0.935 <= hits / reps <= 0.962
+    assert plain_hits / reps < 0.915  # so the test fails with the plain error
+
+
+def test_spearman_interval_of_a_constant_is_empty():
+    x = np.random.default_rng(0).uniform(size=10)
+    assert math.isnan(spearman_interval(np.ones(10), x)[0])
 
 
 def synthetic_runs() -> pd.DataFrame:
@@ -68,15 +84,53 @@ def test_summary_numbers_on_a_synthetic_store():
     assert a["runs_for_99.73_90"] == 852 and not a["claim_99.73_90"]
 
 
-def test_paired_differences_on_known_pairs():
+def test_paired_differences_on_known_pairs_in_any_row_order():
     rows = []
-    for r in range(10):
+    for r in range(11):
         base = 1.0 + r
-        diff = -0.1 if r < 8 else 0.1  # A below B in 8 of 10 replicates
+        diff = -0.1 if r < 8 else 0.1  # A below B in 8 of the 10 replicates that pair
         rows += [{"controller": "A", "replicate": r, "status": "ok", "mse_z": base + diff, "snr_db": 80.0},
-                 {"controller": "B", "replicate": r, "status": "ok", "mse_z": base, "snr_db": 80.0}]
-    p = paired(pd.DataFrame(rows), ["controller", "snr_db"], "controller", "mse_z").iloc[0]
-    assert (p["a"], p["b"], p["n_pairs"]) == ("A", "B", 10)
+                 {"controller": "B", "replicate": r, "status": "diverged" if r == 10 else "ok",
+                  "mse_z": 99.0 if r == 10 else base, "snr_db": 80.0}]
+    shuffled = pd.DataFrame(rows).sample(frac=1.0, random_state=3)
+    p = paired(shuffled, ["controller", "snr_db"], "controller", "mse_z").iloc[0]
+    assert (p["a"], p["b"], p["n_pairs"]) == ("A", "B", 10)  # the diverged replicate does not pair
     assert p["a_beats_b"] == 0.8
     assert p["mean_diff"] == pytest.approx(-0.06)
     assert p["mean_diff_lo"] < -0.06 < p["mean_diff_hi"]
+    d = [(1.0 + r + (-0.1 if r < 8 else 0.1)) - (1.0 + r) for r in range(10)]
+    assert p["wilcoxon_p"] == pytest.approx(stats.wilcoxon(d).pvalue)
+
+
+def one_experiment_and_a_random_case() -> pd.DataFrame:
+    """Case F (no random input): one run, mse_z 2.0; cases R and S: replicates 0..5, random."""
+    rows = [{"controller": "F", "replicate": 0, "status": "ok", "mse_z": 2.0, "random": False},
+            {"controller": "G", "replicate": 0, "status": "ok", "mse_z": 2.5, "random": False}]
+    rows += [{"controller": "R", "replicate": r, "status": "ok", "mse_z": 1.0 + 0.5 * r, "random": True}
+             for r in range(6)]
+    metrics = {m: 1.0 for m in ("mse_x", "mse_y", "max_tilt_deg", "sat_frac", "fuel_kg")}
+    return pd.DataFrame(rows).assign(**metrics).sample(frac=1.0, random_state=0)
+
+
+def test_two_cases_without_random_input_give_their_difference_and_no_p_value():
+    p = paired(one_experiment_and_a_random_case(), ["controller"], "controller", "mse_z",
+               levels=["F", "G", "R"]).set_index(["a", "b"])
+    fg = p.loc[("F", "G")]
+    assert fg["n_pairs"] == 1 and not fg["random"] and fg["mean_diff"] == -0.5
+    assert math.isnan(fg["wilcoxon_p"]) and math.isnan(fg["mean_diff_lo"]) and math.isnan(fg["a_beats_b_lo"])
+    # one experiment against a random case pairs with each of its replicates
+    fr = p.loc[("F", "R")]
+    d = 2.0 - (1.0 + 0.5 * np.arange(6))
+    assert fr["n_pairs"] == 6 and fr["random"] and fr["mean_diff"] == pytest.approx(d.mean())
+    assert fr["wilcoxon_p"] == pytest.approx(stats.wilcoxon(d).pvalue)
+    assert fr["mean_diff_lo"] == pytest.approx(mean_interval(d)[1])
+
+
+def test_a_case_without_random_input_is_summarised_as_n_1_with_no_interval():
+    s = summary(one_experiment_and_a_random_case(), ["controller"], {"mse_z_max": 2.2}).set_index("controller")
+    f, r = s.loc["F"], s.loc["R"]
+    assert (f["n"], f["random"], f["mse_z_mean"], f["p_fail"], f["n_fail"]) == (1, False, 2.0, 0.0, 0)
+    for col in ("mse_z_mean_lo", "mse_z_mean_hi", "p_fail_lo", "p_fail_hi", "p_diverge_lo", "success_lower_95"):
+        assert math.isnan(f[col]), col
+    assert s.loc["G", "p_fail"] == 1.0 and math.isnan(s.loc["G", "p_fail_hi"])
+    assert r["random"] and r["n"] == 6 and r["n_fail"] == 3 and r["p_fail_hi"] == pytest.approx(proportion_interval(3, 6)[2])

@@ -30,13 +30,13 @@ def differences(wide: pd.DataFrame, a: str, b: str, fixed: set[str]) -> np.ndarr
     return (va - vb).dropna().to_numpy()
 
 
-def paired(runs: pd.DataFrame, case_cols: list[str], by: str = "controller",
-           metric: str = "mse_z") -> pd.DataFrame:
-    """For every pair (A, B) of ``by`` and every combination of the other swept values:
-    how often A's metric is below B's in the same replicate, and the mean difference A - B.
-    Only replicates where both runs ended ok are paired."""
+def paired(runs: pd.DataFrame, case_cols: list[str], by: str = "controller", metric: str = "mse_z",
+           levels: list | None = None) -> pd.DataFrame:
+    """For every pair (A, B) of ``by`` (in the order of ``levels``, default sorted) and every
+    combination of the other swept values: how often A's metric is below B's in the same
+    replicate, and the mean difference A - B. Only replicates where both runs ended ok are paired."""
     others = [c for c in case_cols if c != by]
-    levels = list(dict.fromkeys(runs[by]))
+    levels = list(levels) if levels is not None else sorted(runs[by].unique())
     groups = runs.groupby(others, sort=False, dropna=False) if others else [((), runs)]
     rows = []
     for key, g in groups:

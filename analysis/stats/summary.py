@@ -78,8 +78,8 @@ def summary(runs: pd.DataFrame, case_cols: list[str], requirements: dict[str, fl
     rows = [{**dict(zip(keys, key if isinstance(key, tuple) else (key,))), **case_summary(g, requirements)}
             for key, g in runs.groupby(keys, sort=False, dropna=False)]
     out = pd.DataFrame(rows)
-    if sweep and not out.empty:
-        rank = {k: {v: i for i, v in enumerate(vals)} for k, vals in sweep.items() if k in out}
+    rank = {k: {v: i for i, v in enumerate(vals)} for k, vals in (sweep or {}).items() if k in out}
+    if rank and not out.empty:
         order = out[list(rank)].apply(lambda col: col.map(rank[col.name]))
         out = out.iloc[np.lexsort([order[k].to_numpy() for k in reversed(list(rank))])].reset_index(drop=True)
     return out

@@ -12,7 +12,7 @@ from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
 from analysis.stats.drivers import drivers
 from analysis.stats.paired import paired
-from analysis.stats.summary import summary
+from analysis.stats.summary import in_sweep_order, summary
 from analysis.stats.table1 import notes, table1
 
 NUMERIC_SWEEPS = ("kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "weight",
@@ -53,8 +53,9 @@ def analyze(store: str | Path, jobs: int = 2) -> Analysis:
     summ = summary(runs, cases, req, doc.get("sweep"))
     marg = margins_table(runs, req.get("gm_db_min", 6.0), req.get("pm_deg_min", 30.0), jobs)
     controllers = doc.get("sweep", {}).get("controller")
-    pairs = pd.concat([paired(runs, cases, "controller", m, controllers) for m in ("mse_x", "mse_y", "mse_z")],
-                      ignore_index=True) if "controller" in cases else pd.DataFrame()
+    pairs = in_sweep_order(pd.concat([paired(runs, cases, "controller", m, controllers)
+                                      for m in ("mse_x", "mse_y", "mse_z")], ignore_index=True),
+                           doc.get("sweep")) if "controller" in cases else pd.DataFrame()
     t1 = table1(summ)
     varied = dispersed_columns(doc, runs) + [c for c in cases if c in NUMERIC_SWEEPS]
     grid = {"kp_xy", "kd_xy"} <= set(cases)

@@ -77,9 +77,13 @@ def summary(runs: pd.DataFrame, case_cols: list[str], requirements: dict[str, fl
     keys = case_cols or ["case_id"]
     rows = [{**dict(zip(keys, key if isinstance(key, tuple) else (key,))), **case_summary(g, requirements)}
             for key, g in runs.groupby(keys, sort=False, dropna=False)]
-    out = pd.DataFrame(rows)
-    rank = {k: {v: i for i, v in enumerate(vals)} for k, vals in (sweep or {}).items() if k in out}
-    if rank and not out.empty:
-        order = out[list(rank)].apply(lambda col: col.map(rank[col.name]))
-        out = out.iloc[np.lexsort([order[k].to_numpy() for k in reversed(list(rank))])].reset_index(drop=True)
-    return out
+    return in_sweep_order(pd.DataFrame(rows), sweep)
+
+
+def in_sweep_order(table: pd.DataFrame, sweep: dict[str, list] | None) -> pd.DataFrame:
+    """Rows ordered as the spec's sweep lists order their swept columns (stable otherwise)."""
+    rank = {k: {v: i for i, v in enumerate(vals)} for k, vals in (sweep or {}).items() if k in table}
+    if not rank or table.empty:
+        return table
+    order = table[list(rank)].apply(lambda col: col.map(rank[col.name]))
+    return table.iloc[np.lexsort([order[k].to_numpy() for k in reversed(list(rank))])].reset_index(drop=True)

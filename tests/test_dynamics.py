@@ -2,16 +2,32 @@
 
 import numpy as np
 import pytest
+from numba import njit
 
-from pipeline.sim.dynamics import Body, rk4_step
+from pipeline.sim import lanes as ln
+from pipeline.sim.dynamics import Body, rk4_lane
 from pipeline.sim.rotations import quaternion_to_rotation
 
 
-def fly_free(y: np.ndarray, body: Body, fb, tb, dt: float, steps: int) -> np.ndarray:
-    work = np.empty((5, 13))
-    fb, tb = np.asarray(fb, float), np.asarray(tb, float)
-    for _ in range(steps):
-        rk4_step(y, fb, tb, body, dt, work)
+@njit
+def steps(A: np.ndarray, dt: float, n: int) -> None:
+    for _ in range(n):
+        new = rk4_lane(A, 0, dt)
+        for i in range(13):
+            A[i * ln.W] = new[i]
+
+
+def fly_free(y: np.ndarray, body: Body, fb, tb, dt: float, n: int) -> np.ndarray:
+    """Fly lane 0 of a batch table from state y with the force and torque held; y is updated."""
+    A = np.zeros(ln.ROWS * ln.W)
+    m, jx, jy, jz, g = body
+    rows = {ln.FX: fb[0], ln.FY: fb[1], ln.FZ: fb[2], ln.TX: tb[0], ln.TY: tb[1], ln.TZ: tb[2],
+            ln.INV_M: 1 / m, ln.INV_JX: 1 / jx, ln.INV_JY: 1 / jy, ln.INV_JZ: 1 / jz, ln.JZ_JY: jz - jy,
+            ln.JX_JZ: jx - jz, ln.JY_JX: jy - jx, ln.GRAVITY: g, **dict(enumerate(y))}
+    for row, value in rows.items():
+        A[row * ln.W] = value
+    steps(A, dt, n)
+    y[:] = A[0:13 * ln.W:ln.W]
     return y
 
 

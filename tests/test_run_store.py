@@ -42,14 +42,14 @@ def test_a_second_run_on_a_finished_store_runs_nothing(tiny_spec, tmp_path, caps
 def test_a_run_that_raises_becomes_an_error_row(tiny_spec, tmp_path, monkeypatch):
     import pipeline.execute.worker as worker
 
-    real = worker.simulate
+    real = worker.prepare
 
-    def flaky(params, trace_hz=0):
+    def flaky(params, t):
         if params.controller == "linear" and params.sensor_snr_db == 40.0:
             raise FloatingPointError("boom in the linear noisy case")
-        return real(params, trace_hz)
+        return real(params, t)
 
-    monkeypatch.setattr(worker, "simulate", flaky)
+    monkeypatch.setattr(worker, "prepare", flaky)
     run_study(tiny_spec(replicates=2), tmp_path / "s", jobs=1, **QUIET)  # one job runs in this process
     rows = pd.read_parquet(tmp_path / "s" / "runs")
     errors = rows[rows["status"] == "error"]
@@ -238,3 +238,25 @@ def test_a_custom_engine_geometry_is_stored_as_json_text(write_spec, tmp_path):
     row = pd.read_parquet(tmp_path / "s" / "runs").iloc[0]
     assert json.loads(row["engine_positions_m"]) == e.positions.tolist()
     assert row["engine_geometry"] == "custom"
+
+
+def test_a_batch_that_raises_is_flown_run_by_run_so_only_the_failing_run_is_an_error(tiny_spec, tmp_path,
+                                                                                    monkeypatch):
+    import pipeline.execute.worker as worker
+
+    real = worker.fly_prepared
+
+    def fails_with_a_heavy_lane(t, lanes):
+        if any(lane["plant"][0] > 2050.0 for lane in lanes):  # mass_scale > 1.025
+            raise MemoryError("no room for this lane")
+        return real(t, lanes)
+
+    spec = tiny_spec(replicates=6)
+    run_study(spec, tmp_path / "clean", jobs=1, **QUIET)
+    monkeypatch.setattr(worker, "fly_prepared", fails_with_a_heavy_lane)
+    run_study(spec, tmp_path / "s", jobs=1, **QUIET)
+    rows, clean = sorted_rows(tmp_path / "s"), sorted_rows(tmp_path / "clean")
+    heavy = clean["mass_scale"] > 1.025
+    assert 0 < heavy.sum() < len(clean)
+    assert (rows.loc[heavy, "error"] == "MemoryError: no room for this lane").all()
+    pd.testing.assert_frame_equal(rows[~heavy], clean[~heavy])

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from pipeline.sim import ParamError, RunParams, simulate
@@ -134,3 +135,38 @@ def test_explicit_engine_rows_fly_like_the_generated_msl_geometry():
     with pytest.raises(ParamError) as err:
         RunParams(engine_geometry="custom")
     assert err.value.name == "engine_positions_m"
+
+
+def mixed_runs() -> list:
+    """Eleven runs of one timing that differ in everything else, two of them diverging."""
+    runs = []
+    for i, controller in enumerate(CONTROLLERS * 3):
+        runs.append(RunParams(controller=controller, duration_s=8.0, seed=i, mass_scale=0.9 + 0.03 * i,
+                              inertia_scale=(1.0, 1.0 + 0.02 * i, 1.0), sensor_snr_db=[math.inf, 40.0, 25.0][i % 3],
+                              thruster_snr_db=[math.inf, 30.0][i % 2], trajectory=["circle", "hover"][i % 2],
+                              radius_m=8.0 + i))
+    runs[3] = RunParams(controller="linear", kp_xy=1.0, duration_s=8.0)  # tilts past 80 deg at 4.9 s
+    runs.append(RunParams(duration_s=8.0, mass_scale=1e-300))  # not finite at the first step
+    runs.append(RunParams(duration_s=8.0, kd_xy=0.05, position_sigma_m=0.2, seed=99))
+    return runs
+
+
+@pytest.mark.parametrize("size", [1, 3, 4, 5, 8, 11])
+def test_a_run_in_a_batch_is_bit_for_bit_the_run_flown_alone(size):
+    from pipeline.sim.simulate import simulate_batch
+
+    runs = mixed_runs()[:size]
+    together = simulate_batch(runs, trace_hz=10)
+    for p, r in zip(runs, together):
+        alone = simulate(p, trace_hz=10)
+        assert (r.status, r.cause, r.metrics) == (alone.status, alone.cause, alone.metrics)
+        pd.testing.assert_frame_equal(r.trace, alone.trace)
+    if size == 11:
+        assert {r.cause for r in together} >= {"state not finite", "tilt limit exceeded", ""}
+
+
+def test_a_state_that_is_not_finite_stops_the_run_uncounted():
+    r = simulate(RunParams(mass_scale=1e-300, duration_s=1.0))
+    assert (r.status, r.cause) == ("diverged", "state not finite")
+    assert r.metrics["t_end_s"] == pytest.approx(1 / 5000)  # the first step
+    assert r.metrics["mse_z"] == 0.0 and r.metrics["max_err_m"] == 0.0  # the step is not counted

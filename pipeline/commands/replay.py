@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pipeline.commands.run import Print
 from pipeline.commands.status import open_store
-from pipeline.execute.worker import run_one
+from pipeline.execute.worker import simulate_runs
 from pipeline.expand.runs import expand
 from pipeline.spec.load import SpecError, load_spec
 from pipeline.store.columns import METRIC_COLUMNS
@@ -44,7 +44,7 @@ def replay_run(store_dir: str | Path, run_id: str, trace_hz: int | None = None, 
     hz = trace_hz or spec.trace_hz
     if run.params and run.params.dynamics_hz % hz:
         raise SpecError("--hz", None, f"must divide dynamics_hz = {run.params.dynamics_hz}, got {hz}")
-    row, trace = run_one(dataclasses.replace(run, keep_trace=True), hz)
+    row, trace = simulate_runs([dataclasses.replace(run, keep_trace=True)], hz)[0]
     ok = True
     for col in CHECKED:
         match = same(old[col], row[col])

@@ -20,6 +20,7 @@ from tqdm import tqdm
 
 from pipeline.execute.worker import Outcome, run_batch
 from pipeline.expand.run import Run
+from pipeline.sim.lanes import W
 from pipeline.store.columns import table
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION, VersionMismatch
@@ -30,9 +31,11 @@ CHUNK_SECONDS = 10.0  # and at least one chunk this often, so a kill loses littl
 
 
 def batch_size(n_runs: int, run_seconds: float, jobs: int) -> int:
-    """Runs per task: about BATCH_SECONDS of compute, yet at least four tasks per worker."""
+    """Runs per task: about BATCH_SECONDS of compute, yet at least four tasks per worker, in whole
+    batches of W lanes (the kernel flies W runs side by side) unless the study is smaller."""
     wanted = math.ceil(BATCH_SECONDS / max(run_seconds, 1e-6))
-    return max(1, min(wanted, n_runs // (4 * jobs) or 1))
+    size = max(1, min(wanted, n_runs // (4 * jobs)))
+    return size if size < W else size // W * W
 
 
 def batches(runs: Iterable[Run], size: int) -> Iterator[list[Run]]:

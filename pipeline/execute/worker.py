@@ -1,4 +1,4 @@
-"""What a worker process does with a batch of runs: simulate each, never raise."""
+"""What a worker process does with a batch of runs: simulate them side by side, never raise."""
 
 from __future__ import annotations
 
@@ -11,22 +11,54 @@ import pandas as pd
 from threadpoolctl import threadpool_limits
 
 from pipeline.expand.run import Run
-from pipeline.sim.simulate import RunResult, simulate
+from pipeline.sim.kernel import Timing
+from pipeline.sim.simulate import fly_prepared, prepare, timing
 from pipeline.store.columns import run_row
 
 Outcome = tuple[dict, pd.DataFrame | None]  # (stored row, trace or None)
 
 
-def run_one(run: Run, trace_hz: int) -> Outcome:
-    """Simulate one run; an exception becomes an ``error`` row with its message."""
-    if run.params is None:
-        return run_row(run, None, run.problem, 0.0), None
+def error(run: Run, err: Exception) -> Outcome:
+    """The error row of a run that could not be flown."""
+    return run_row(run, None, f"{type(err).__name__}: {err}", 0.0), None
+
+
+def simulate_runs(runs: list[Run], trace_hz: int) -> list[Outcome]:
+    """Simulate runs, those of one timing side by side (pipeline/sim/kernel.py): each run's row is
+    the one it gets flown alone, and its ``wall_s`` its share of its batch's compute time. A run
+    that raises becomes an ``error`` row with its message."""
+    outcomes: dict[str, Outcome] = {}
+    groups: dict[Timing, list[tuple[Run, dict]]] = {}
+    for run in runs:
+        if run.params is None:
+            outcomes[run.run_id] = run_row(run, None, run.problem, 0.0), None
+            continue
+        try:  # a failing run is data: record it, keep the study going
+            t = timing(run.params, trace_hz if run.keep_trace else 0)._replace(steps_per_trace=0)
+            lane = prepare(run.params, t)
+            groups.setdefault(t, []).append((run, lane))
+        except Exception as err:
+            outcomes[run.run_id] = error(run, err)
+    for t, group in groups.items():
+        if any(run.keep_trace for run, _ in group):
+            t = timing(group[0][0].params, trace_hz)
+        outcomes.update(fly_group(t, group))
+    return [outcomes[run.run_id] for run in runs]
+
+
+def fly_group(t: Timing, group: list[tuple[Run, dict]]) -> dict[str, Outcome]:
+    """The outcomes of prepared runs of one timing; if the batch raises, its runs are flown one
+    by one, so that only a run that fails alone is an error."""
     start = time.perf_counter()
     try:
-        result: RunResult = simulate(run.params, trace_hz if run.keep_trace else 0)
-    except Exception as err:  # a failing run is data: record it, keep the study going
-        return run_row(run, None, f"{type(err).__name__}: {err}", time.perf_counter() - start), None
-    return run_row(run, result, "", time.perf_counter() - start), result.trace
+        results = fly_prepared(t, [lane for _, lane in group])
+    except Exception as err:
+        if len(group) == 1:
+            return {group[0][0].run_id: error(group[0][0], err)}
+        return {k: v for item in group for k, v in fly_group(t, [item]).items()}
+    share = (time.perf_counter() - start) / len(group)
+    return {run.run_id: (run_row(run, res, "", share), res.trace if run.keep_trace else None)
+            for (run, _), res in zip(group, results)}
 
 
 def run_batch(runs: list[Run], trace_hz: int, parent: int | None = None) -> list[Outcome]:
@@ -35,7 +67,7 @@ def run_batch(runs: list[Run], trace_hz: int, parent: int | None = None) -> list
     if parent is not None and parent != os.getpid():
         tie_to_parent(parent)
     with threadpool_limits(limits=1):
-        return [run_one(run, trace_hz) for run in runs]
+        return simulate_runs(runs, trace_hz)
 
 
 _tied = False

@@ -23,7 +23,7 @@ from pipeline.spec.dispersions import draw_all
 from pipeline.spec.load import Spec, case_params
 
 DRAW_TRIES = 100  # joint draws tried per replicate before a run is recorded as an error
-STEP_SECONDS = 1.45e-7  # one core's time per dynamics step (benchmarks/bench_sim.py)
+STEP_SECONDS = 2.2e-8  # one core's time per dynamics step of a run in a full batch (benchmarks/bench_sim.py)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim.dynamics import Body
-from pipeline.sim.rotations import euler_to_rotation, rotation_to_euler, vee, wrap_angle
+from pipeline.sim.rotations import attitude_error, euler_to_rotation, rotation_to_euler, wrap_angle
 
 CONTROLLER_KINDS = {"linear": 0, "geometric": 1, "weighted_geometric": 2}
 LINEAR, GEOMETRIC, WEIGHTED_GEOMETRIC = 0, 1, 2
@@ -95,7 +95,7 @@ def attitude_loop(kind: int, meas: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray
         ])
         return J * acc
     R = euler_to_rotation(meas[6], meas[7], meas[8])
-    e_R = 0.5 * vee(Rd.T @ R - R.T @ Rd)
+    e_R = attitude_error(Rd, R)
     k_R = np.array([gains.kp_att, gains.kp_att, gains.kp_yaw])
     k_w = np.array([gains.kd_att, gains.kd_att, gains.kd_yaw])
     return J * (-k_R * e_R - k_w * w) + np.cross(w, J * w)

@@ -1,9 +1,11 @@
-"""Rigid-body dynamics of MODEL.md (Eq. 1-3) and one classical RK4 step.
+"""Rigid-body dynamics of MODEL.md (Eq. 1-3) and one classical RK4 step of one lane of a batch.
 
-State y (13): position x, velocity v (inertial), quaternion q (scalar first,
-body to inertial), body rate w. The body-frame force f_b and torque tau_b of
-the engines are held over the step. The inertia is diagonal (principal axes
-along the body axes, as MODEL.md's vehicle gives it).
+State (13, rows X..R of ``pipeline/sim/lanes.py``): position x, velocity v
+(inertial), quaternion q (scalar first, body to inertial), body rate w. The
+body-frame engine force and torque are held over the step. The inertia is
+diagonal (principal axes along the body axes, as MODEL.md's vehicle gives it).
+Written in plain floats, with 1/m and 1/J precomputed, so that the lane loop
+of the kernel compiles to SIMD code.
 """
 
 from __future__ import annotations
@@ -11,8 +13,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numpy as np
 from numba import njit
+
+from pipeline.sim.lanes import (FX, FY, FZ, GRAVITY, INV_JX, INV_JY, INV_JZ, INV_M, JX_JZ, JY_JX, JZ_JY, P,
+                                Q, QW, QX, QY, QZ, R, TX, TY, TZ, VX, VY, VZ, W, X, Y, Z)
 
 STATE_SIZE = 13
 
@@ -27,52 +31,58 @@ class Body(NamedTuple):
     gravity: float
 
 
-@njit(cache=True, inline="always")
-def derivative(y: np.ndarray, fb: np.ndarray, tb: np.ndarray, body: Body, out: np.ndarray) -> None:
-    """Fill ``out`` with dy/dt for thrust force ``fb`` and torque ``tb`` in the body frame."""
-    qw, qx, qy, qz = y[6], y[7], y[8], y[9]
-    p, q, r = y[10], y[11], y[12]
-    fx, fy, fz = fb[0], fb[1], fb[2]
-    # R(q) f_b / m, with R written out to keep the loop free of temporaries
+@njit(inline="always", error_model="numpy")
+def derivative(qw: float, qx: float, qy: float, qz: float, p: float, q: float, r: float,
+               c: tuple) -> tuple:
+    """(v_dot, q_dot, w_dot) at attitude q and rate w: m a = -m g a3 + R(q) f_b, q_dot = q (x) (0, w) / 2,
+    J w_dot = tau - w x J w; ``c`` = (f_b, tau_b, 1/m, 1/J, J differences, g) of the lane."""
+    fx, fy, fz, tx, ty, tz, inv_m, inv_jx, inv_jy, inv_jz, jz_jy, jx_jz, jy_jx, g = c
     ax = ((1.0 - 2.0 * (qy * qy + qz * qz)) * fx + 2.0 * (qx * qy - qw * qz) * fy
-          + 2.0 * (qx * qz + qw * qy) * fz) / body.mass
+          + 2.0 * (qx * qz + qw * qy) * fz) * inv_m
     ay = (2.0 * (qx * qy + qw * qz) * fx + (1.0 - 2.0 * (qx * qx + qz * qz)) * fy
-          + 2.0 * (qy * qz - qw * qx) * fz) / body.mass
+          + 2.0 * (qy * qz - qw * qx) * fz) * inv_m
     az = (2.0 * (qx * qz - qw * qy) * fx + 2.0 * (qy * qz + qw * qx) * fy
-          + (1.0 - 2.0 * (qx * qx + qy * qy)) * fz) / body.mass - body.gravity
-    out[0], out[1], out[2] = y[3], y[4], y[5]
-    out[3], out[4], out[5] = ax, ay, az
-    # q_dot = 1/2 q (x) (0, w)
-    out[6] = -0.5 * (qx * p + qy * q + qz * r)
-    out[7] = 0.5 * (qw * p + qy * r - qz * q)
-    out[8] = 0.5 * (qw * q + qz * p - qx * r)
-    out[9] = 0.5 * (qw * r + qx * q - qy * p)
-    # J w_dot = tau - w x J w
-    out[10] = (tb[0] - (body.jzz - body.jyy) * q * r) / body.jxx
-    out[11] = (tb[1] - (body.jxx - body.jzz) * r * p) / body.jyy
-    out[12] = (tb[2] - (body.jyy - body.jxx) * p * q) / body.jzz
+          + (1.0 - 2.0 * (qx * qx + qy * qy)) * fz) * inv_m - g
+    return (ax, ay, az,
+            -0.5 * (qx * p + qy * q + qz * r), 0.5 * (qw * p + qy * r - qz * q),
+            0.5 * (qw * q + qz * p - qx * r), 0.5 * (qw * r + qx * q - qy * p),
+            (tx - jz_jy * q * r) * inv_jx, (ty - jx_jz * r * p) * inv_jy, (tz - jy_jx * p * q) * inv_jz)
 
 
-@njit(cache=True)
-def rk4_step(y: np.ndarray, fb: np.ndarray, tb: np.ndarray, body: Body, dt: float,
-             work: np.ndarray) -> None:
-    """Advance ``y`` in place by one RK4 step of length dt and renormalise its quaternion.
-
-    ``work`` is a (5, 13) scratch array owned by the caller so that the step allocates nothing.
-    """
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    derivative(y, fb, tb, body, k1)
-    for i in range(STATE_SIZE):
-        tmp[i] = y[i] + 0.5 * dt * k1[i]
-    derivative(tmp, fb, tb, body, k2)
-    for i in range(STATE_SIZE):
-        tmp[i] = y[i] + 0.5 * dt * k2[i]
-    derivative(tmp, fb, tb, body, k3)
-    for i in range(STATE_SIZE):
-        tmp[i] = y[i] + dt * k3[i]
-    derivative(tmp, fb, tb, body, k4)
-    for i in range(STATE_SIZE):
-        y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    n = math.sqrt(y[6] * y[6] + y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
-    for i in range(6, 10):
-        y[i] /= n
+@njit(inline="always", error_model="numpy")
+def rk4_lane(A, l: int, dt: float) -> tuple:
+    """Advance lane l of the batch table ``A`` by one RK4 step of length dt (inputs held) and
+    renormalise its quaternion; return the new state as a 13-tuple (the caller stores it)."""
+    x, y, z, vx, vy, vz = A[X * W + l], A[Y * W + l], A[Z * W + l], A[VX * W + l], A[VY * W + l], A[VZ * W + l]
+    qw, qx, qy, qz = A[QW * W + l], A[QX * W + l], A[QY * W + l], A[QZ * W + l]
+    p, q, r = A[P * W + l], A[Q * W + l], A[R * W + l]
+    c = (A[FX * W + l], A[FY * W + l], A[FZ * W + l], A[TX * W + l], A[TY * W + l], A[TZ * W + l],
+         A[INV_M * W + l], A[INV_JX * W + l], A[INV_JY * W + l], A[INV_JZ * W + l], A[JZ_JY * W + l],
+         A[JX_JZ * W + l], A[JY_JX * W + l], A[GRAVITY * W + l])
+    h = 0.5 * dt
+    a1 = derivative(qw, qx, qy, qz, p, q, r, c)
+    v2 = (vx + h * a1[0], vy + h * a1[1], vz + h * a1[2])
+    a2 = derivative(qw + h * a1[3], qx + h * a1[4], qy + h * a1[5], qz + h * a1[6],
+                    p + h * a1[7], q + h * a1[8], r + h * a1[9], c)
+    v3 = (vx + h * a2[0], vy + h * a2[1], vz + h * a2[2])
+    a3 = derivative(qw + h * a2[3], qx + h * a2[4], qy + h * a2[5], qz + h * a2[6],
+                    p + h * a2[7], q + h * a2[8], r + h * a2[9], c)
+    v4 = (vx + dt * a3[0], vy + dt * a3[1], vz + dt * a3[2])
+    a4 = derivative(qw + dt * a3[3], qx + dt * a3[4], qy + dt * a3[5], qz + dt * a3[6],
+                    p + dt * a3[7], q + dt * a3[8], r + dt * a3[9], c)
+    s = dt / 6.0
+    x += s * (vx + 2.0 * v2[0] + 2.0 * v3[0] + v4[0])
+    y += s * (vy + 2.0 * v2[1] + 2.0 * v3[1] + v4[1])
+    z += s * (vz + 2.0 * v2[2] + 2.0 * v3[2] + v4[2])
+    vx += s * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+    vy += s * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
+    vz += s * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+    qw += s * (a1[3] + 2.0 * a2[3] + 2.0 * a3[3] + a4[3])
+    qx += s * (a1[4] + 2.0 * a2[4] + 2.0 * a3[4] + a4[4])
+    qy += s * (a1[5] + 2.0 * a2[5] + 2.0 * a3[5] + a4[5])
+    qz += s * (a1[6] + 2.0 * a2[6] + 2.0 * a3[6] + a4[6])
+    p += s * (a1[7] + 2.0 * a2[7] + 2.0 * a3[7] + a4[7])
+    q += s * (a1[8] + 2.0 * a2[8] + 2.0 * a3[8] + a4[8])
+    r += s * (a1[9] + 2.0 * a2[9] + 2.0 * a3[9] + a4[9])
+    inv = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    return x, y, z, vx, vy, vz, qw * inv, qx * inv, qy * inv, qz * inv, p, q, r

@@ -1,5 +1,10 @@
 """The compiled flight loop: cascade control, allocation, noise, RK4 and the run's metrics.
 
+It flies a batch of up to ``W`` runs of one timing side by side (the batch
+table of ``pipeline/sim/lanes.py``): every dynamics step advances all lanes in
+one loop that the compiler vectorises, and every attitude update runs each
+lane's controller on its own. A run's numbers are those it gets flown alone.
+
 Timing (MODEL.md): at step k the attitude loop updates when k is a multiple of
 ``steps_per_attitude`` and the position loop, first, when k is a multiple of
 ``steps_per_position``; both read the one measurement drawn at that instant,
@@ -15,10 +20,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from pipeline.sim import lanes as ln
 from pipeline.sim.controllers import Gains, attitude_loop, position_loop
-from pipeline.sim.dynamics import STATE_SIZE, Body, rk4_step
-from pipeline.sim.rotations import rotation_to_euler, quaternion_to_rotation
-from pipeline.sim.trajectories import REFERENCE_SIZE, desired
+from pipeline.sim.dynamics import STATE_SIZE, Body, rk4_lane
+from pipeline.sim.lanes import W
+from pipeline.sim.rotations import quaternion_to_rotation, rotation_to_euler
+from pipeline.sim.trajectories import REFERENCE_SIZE, circle_form, desired
 
 STATUS_OK, NOT_FINITE, TILTED, GROUNDED, LOST = 0, 1, 2, 3, 4
 DIVERGENCE_CAUSES = {
@@ -43,6 +50,25 @@ class Timing(NamedTuple):
     steps_per_position: int
     steps_per_trace: int  # 0: no trace
     dt: float
+
+
+class Batch(NamedTuple):
+    """Up to W runs of one timing, one row (or block) per run: everything the kernel reads."""
+
+    controller: np.ndarray  # (L,) CONTROLLER_KINDS code
+    trajectory: np.ndarray  # (L,) TRAJECTORY_KINDS code
+    trajectory_params: np.ndarray  # (L, 3) radius, period, altitude
+    plant: np.ndarray  # (L, 5) Body of the true vehicle
+    model: np.ndarray  # (L, 5) Body the controllers are designed with
+    gains: np.ndarray  # (L, 9) Gains
+    limits: np.ndarray  # (L, 5) Limits
+    pinv: np.ndarray  # (L, 8, 4) allocation pseudo-inverse
+    directions: np.ndarray  # (L, 8, 3) engine force directions
+    arms: np.ndarray  # (L, 8, 3) engine torque per newton
+    noise_relative: np.ndarray  # (L, 5) 10^(-SNR/20) of the four sensor groups and the thrusters
+    noise_absolute: np.ndarray  # (L, 5) absolute sigma, -1 where unset
+    sensor_z: np.ndarray  # (L, updates, 12) standard normals of the measurements
+    thrust_z: np.ndarray  # (L, updates, 8) standard normals of the thrusters
 
 
 class Limits(NamedTuple):
@@ -83,8 +109,9 @@ def realised_thrusts(u1: float, moments: np.ndarray, pinv: np.ndarray, limits: L
                      relative: float, absolute: float, z: np.ndarray,
                      out: np.ndarray) -> bool:
     """Pseudo-inverse allocation, clipping, thruster noise and clipping again; True if saturated."""
-    wrench = np.array([u1, moments[0], moments[1], moments[2]])
-    cmd = pinv @ wrench
+    cmd = np.empty(8)
+    for i in range(8):  # B+ [u1, M], written out: no BLAS call, the same sums on every machine
+        cmd[i] = pinv[i, 0] * u1 + pinv[i, 1] * moments[0] + pinv[i, 2] * moments[1] + pinv[i, 3] * moments[2]
     saturated = bool(np.any(cmd < limits.thrust_min) or np.any(cmd > limits.thrust_max))
     cmd = np.minimum(np.maximum(cmd, limits.thrust_min), limits.thrust_max)
     sigma = noise_sigma(cmd, relative, absolute)
@@ -93,94 +120,159 @@ def realised_thrusts(u1: float, moments: np.ndarray, pinv: np.ndarray, limits: L
 
 
 @njit(cache=True)
-def fly(controller: int, trajectory: int, trajectory_params: np.ndarray, plant: Body, model: Body,
-        gains: Gains, timing: Timing, limits: Limits, pinv: np.ndarray, directions: np.ndarray,
-        arms: np.ndarray, noise_relative: np.ndarray, noise_absolute: np.ndarray,
-        sensor_z: np.ndarray, thrust_z: np.ndarray, trace: np.ndarray) -> tuple[np.ndarray, int]:
-    """Fly one run; return its metrics (``METRIC_NAMES``) and the number of trace rows filled.
-
-    ``sensor_z`` (one row of 12 per attitude update) and ``thrust_z`` (8 per update) are
-    standard normal draws, scaled here to each group's sigma.
-    """
+def start(A: np.ndarray, l: int, b: Batch, dt: float) -> None:
+    """Fill lane l of the batch table: at rest and level at x_d(0), its plant, circle and limits."""
     ref = np.empty(REFERENCE_SIZE)
-    desired(trajectory, 0.0, trajectory_params, ref)
-    y = np.zeros(STATE_SIZE)
-    y[0:3] = ref[0:3]
-    y[6] = 1.0
-    work = np.empty((5, STATE_SIZE))
-    meas = np.empty(12)
-    thrusts = np.zeros(8)
-    fb = np.zeros(3)
-    tb = np.zeros(3)
-    u1 = 0.0
-    total_thrust = 0.0
-    Rd = np.eye(3)
-    eta_d = np.zeros(3)
+    desired(b.trajectory[l], 0.0, b.trajectory_params[l], ref)
+    m, jx, jy, jz, g = b.plant[l, 0], b.plant[l, 1], b.plant[l, 2], b.plant[l, 3], b.plant[l, 4]
+    radius, rate, altitude = circle_form(b.trajectory[l], b.trajectory_params[l])
+    for row, value in ((ln.X, ref[0]), (ln.Y, ref[1]), (ln.Z, ref[2]), (ln.QW, 1.0),
+                       (ln.INV_M, 1.0 / m), (ln.INV_JX, 1.0 / jx), (ln.INV_JY, 1.0 / jy), (ln.INV_JZ, 1.0 / jz),
+                       (ln.JZ_JY, jz - jy), (ln.JX_JZ, jx - jz), (ln.JY_JX, jy - jx), (ln.GRAVITY, g),
+                       (ln.RADIUS, radius), (ln.ALTITUDE, altitude), (ln.COS_STEP, math.cos(rate * dt)),
+                       (ln.SIN_STEP, math.sin(rate * dt)), (ln.COS_TILT_LIMIT, b.limits[l, 2]),
+                       (ln.ERROR2_LIMIT, b.limits[l, 3] ** 2), (ln.MIN_COS_TILT, 1.0)):
+        A[row * W + l] = value
 
-    sq = np.zeros(3)
-    cos_tilt_min = 1.0
-    max_err = 0.0
-    err = 0.0
-    fuel = 0.0
-    n_updates = 0
-    n_saturated = 0
-    status = STATUS_OK
-    n_trace = 0
-    k = 0
-    while k < timing.n_steps:
-        if k % timing.steps_per_attitude == 0:
-            measure(y, noise_relative, noise_absolute, sensor_z[n_updates], meas)
-            if k % timing.steps_per_position == 0:
-                desired(trajectory, k * timing.dt, trajectory_params, ref)
-                u1, Rd, eta_d = position_loop(controller, meas, ref, model, gains)
-            moments = attitude_loop(controller, meas, Rd, eta_d, model, gains)
-            if realised_thrusts(u1, moments, pinv, limits, noise_relative[THRUST_GROUP],
-                                noise_absolute[THRUST_GROUP], thrust_z[n_updates], thrusts):
-                n_saturated += 1
-            n_updates += 1
-            fb[:] = thrusts @ directions
-            tb[:] = thrusts @ arms
-            total_thrust = np.sum(thrusts)
-        if timing.steps_per_trace > 0 and k % timing.steps_per_trace == 0:
-            record_trace(k * timing.dt, y, trajectory, trajectory_params, eta_d, thrusts,
-                         trace[n_trace])
-            n_trace += 1
 
-        rk4_step(y, fb, tb, plant, timing.dt, work)
-        fuel += total_thrust * timing.dt
-        k += 1
-        if not np.isfinite(np.sum(y)):
-            status = NOT_FINITE
+@njit(cache=True)
+def lane_state(A: np.ndarray, l: int, y: np.ndarray) -> np.ndarray:
+    """Lane l's 13 states, copied into ``y``."""
+    for i in range(STATE_SIZE):
+        y[i] = A[i * W + l]
+    return y
+
+
+@njit(cache=True)
+def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int, y: np.ndarray,
+            meas: np.ndarray, ref: np.ndarray, u1: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray,
+            thrusts: np.ndarray) -> bool:
+    """One attitude update of lane l (the position loop first when it is due): measure, control,
+    allocate, set the held wrench and re-anchor the desired circle's phase; True if saturated."""
+    t = k * timing.dt
+    measure(lane_state(A, l, y), b.noise_relative[l], b.noise_absolute[l], b.sensor_z[l, update], meas)
+    model = Body(b.model[l, 0], b.model[l, 1], b.model[l, 2], b.model[l, 3], b.model[l, 4])
+    g = b.gains[l]
+    gains = Gains(g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8])
+    if k % timing.steps_per_position == 0:
+        desired(b.trajectory[l], t, b.trajectory_params[l], ref)
+        u1[l], Rd[l], eta_d[l] = position_loop(b.controller[l], meas, ref, model, gains)
+    moments = attitude_loop(b.controller[l], meas, Rd[l], eta_d[l], model, gains)
+    lim = b.limits[l]
+    saturated = realised_thrusts(u1[l], moments, b.pinv[l], Limits(lim[0], lim[1], lim[2], lim[3], lim[4]),
+                                 b.noise_relative[l, THRUST_GROUP], b.noise_absolute[l, THRUST_GROUP],
+                                 b.thrust_z[l, update], thrusts[l])
+    for i in range(3):  # the wrench of the realised thrusts: sum_j T_j d_j and sum_j T_j (p_j x d_j)
+        fb, tb = 0.0, 0.0
+        for j in range(8):
+            fb += thrusts[l, j] * b.directions[l, j, i]
+            tb += thrusts[l, j] * b.arms[l, j, i]
+        A[(ln.FX + i) * W + l] = fb
+        A[(ln.TX + i) * W + l] = tb
+    A[ln.THRUST * W + l] = np.sum(thrusts[l])
+    rate = circle_form(b.trajectory[l], b.trajectory_params[l])[1]
+    A[ln.COS * W + l] = math.cos(rate * t)
+    A[ln.SIN * W + l] = math.sin(rate * t)
+    return saturated
+
+
+@njit(inline="always", error_model="numpy")
+def step_lanes(A: np.ndarray, n_lanes: int, dt: float) -> None:
+    """One dynamics step of every lane, then its metrics and divergence checks (MODEL.md, Outputs):
+    a lane that has stopped keeps its metrics. Branch-free, so it vectorises."""
+    for l in range(n_lanes):
+        flying = A[ln.STATUS * W + l] == 0.0
+        new = rk4_lane(A, l, dt)
+        x, y, z, qx, qy = new[0], new[1], new[2], new[7], new[8]
+        c = A[ln.COS * W + l] * A[ln.COS_STEP * W + l] - A[ln.SIN * W + l] * A[ln.SIN_STEP * W + l]
+        s = A[ln.SIN * W + l] * A[ln.COS_STEP * W + l] + A[ln.COS * W + l] * A[ln.SIN_STEP * W + l]
+        A[ln.COS * W + l], A[ln.SIN * W + l] = c, s
+        ex = x - A[ln.RADIUS * W + l] * c
+        ey = y - A[ln.RADIUS * W + l] * s
+        ez = z - A[ln.ALTITUDE * W + l]
+        e2 = ex * ex + ey * ey + ez * ez
+        cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
+        # the state is finite when these are: a non-finite velocity or attitude reaches the position
+        # within the step, and the normalised quaternion is all finite or all NaN
+        total = (e2 + cos_tilt) + (new[10] + (new[11] + new[12]))
+        finite = total - total == 0.0
+        code = (0.0 if not flying else NOT_FINITE if not finite else TILTED
+                if cos_tilt < A[ln.COS_TILT_LIMIT * W + l] else GROUNDED if z < 0.0 else LOST
+                if e2 > A[ln.ERROR2_LIMIT * W + l] else 0.0)
+        counted = flying and finite
+        A[ln.FUEL * W + l] += A[ln.THRUST * W + l] * dt if flying else 0.0
+        A[ln.STEPS * W + l] += 1.0 if flying else 0.0
+        A[ln.SQ_X * W + l] += ex * ex if counted else 0.0
+        A[ln.SQ_Y * W + l] += ey * ey if counted else 0.0
+        A[ln.SQ_Z * W + l] += ez * ez if counted else 0.0
+        A[ln.MAX_ERROR2 * W + l] = max(A[ln.MAX_ERROR2 * W + l], e2) if counted else A[ln.MAX_ERROR2 * W + l]
+        A[ln.MIN_COS_TILT * W + l] = (min(A[ln.MIN_COS_TILT * W + l], cos_tilt) if counted
+                                      else A[ln.MIN_COS_TILT * W + l])
+        A[ln.LAST_ERROR2 * W + l] = e2 if counted else A[ln.LAST_ERROR2 * W + l]
+        A[ln.STATUS * W + l] = code if flying else A[ln.STATUS * W + l]
+        for i in range(STATE_SIZE):  # a stopped lane flies on unread (its metrics are kept)
+            A[i * W + l] = new[i]
+
+
+@njit(cache=True)
+def lane_metrics(A: np.ndarray, l: int, dt: float, n_updates: int, n_saturated: int,
+                 exhaust_velocity: float) -> np.ndarray:
+    """The metrics of lane l (``METRIC_NAMES``), over the steps it flew."""
+    status = A[ln.STATUS * W + l]
+    steps = A[ln.STEPS * W + l]
+    counted = max(steps - 1.0 if status == NOT_FINITE else steps, 1.0)
+    out = np.empty(len(METRIC_NAMES))
+    out[0] = A[ln.SQ_X * W + l] / counted
+    out[1] = A[ln.SQ_Y * W + l] / counted
+    out[2] = A[ln.SQ_Z * W + l] / counted
+    out[3] = math.degrees(math.acos(min(1.0, max(-1.0, A[ln.MIN_COS_TILT * W + l]))))
+    out[4] = n_saturated / max(n_updates, 1)
+    out[5] = A[ln.FUEL * W + l] / exhaust_velocity
+    out[6] = math.sqrt(A[ln.MAX_ERROR2 * W + l])
+    out[7] = math.sqrt(A[ln.LAST_ERROR2 * W + l])
+    out[8] = status
+    out[9] = steps * dt
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def fly(timing: Timing, b: Batch, trace: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fly a batch; return each lane's metrics (L x ``METRIC_NAMES``) and trace rows filled.
+
+    ``trace`` is (L, rows, TRACE_COLUMNS) when the runs keep a time series (else rows = 0).
+    """
+    n_lanes = b.controller.shape[0]
+    A = np.zeros(ln.ROWS * W)
+    for l in range(n_lanes):
+        start(A, l, b, timing.dt)
+    y, meas, ref = np.empty(STATE_SIZE), np.empty(12), np.empty(REFERENCE_SIZE)
+    u1, Rd, eta_d = np.zeros(n_lanes), np.zeros((n_lanes, 3, 3)), np.zeros((n_lanes, 3))
+    thrusts = np.zeros((n_lanes, 8))
+    n_updates = np.zeros(n_lanes, np.int64)
+    n_saturated = np.zeros(n_lanes, np.int64)
+    n_trace = np.zeros(n_lanes, np.int64)
+    next_trace = 0 if timing.steps_per_trace > 0 else timing.n_steps
+    for k0 in range(0, timing.n_steps, timing.steps_per_attitude):  # one attitude period per pass
+        flying = 0
+        for l in range(n_lanes):
+            if A[ln.STATUS * W + l] == 0.0:
+                flying += 1
+                n_saturated[l] += control(A, l, k0, timing, b, n_updates[l], y, meas, ref, u1, Rd, eta_d, thrusts)
+                n_updates[l] += 1
+        if flying == 0:
             break
-        desired(trajectory, k * timing.dt, trajectory_params, ref)
-        e2 = 0.0
-        for i in range(3):
-            d = y[i] - ref[i]
-            sq[i] += d * d
-            e2 += d * d
-        err = math.sqrt(e2)
-        max_err = max(max_err, err)
-        cos_tilt = 1.0 - 2.0 * (y[7] * y[7] + y[8] * y[8])
-        cos_tilt_min = min(cos_tilt_min, cos_tilt)
-        if cos_tilt < limits.cos_tilt_limit:
-            status = TILTED
-        elif y[2] < 0.0:
-            status = GROUNDED
-        elif err > limits.error_limit:
-            status = LOST
-        if status != STATUS_OK:
-            break
-
-    flown = k if status != NOT_FINITE else k - 1
-    metrics = np.empty(len(METRIC_NAMES))
-    metrics[0:3] = sq / max(flown, 1)
-    metrics[3] = math.degrees(math.acos(min(1.0, max(-1.0, cos_tilt_min))))
-    metrics[4] = n_saturated / max(n_updates, 1)
-    metrics[5] = fuel / limits.exhaust_velocity
-    metrics[6] = max_err
-    metrics[7] = err
-    metrics[8] = status
-    metrics[9] = k * timing.dt
+        for k in range(k0, min(k0 + timing.steps_per_attitude, timing.n_steps)):
+            if k == next_trace:
+                next_trace += timing.steps_per_trace
+                for l in range(n_lanes):
+                    if A[ln.STATUS * W + l] == 0.0:
+                        record_trace(k * timing.dt, lane_state(A, l, y), b.trajectory[l], b.trajectory_params[l],
+                                     eta_d[l], thrusts[l], trace[l, n_trace[l]])
+                        n_trace[l] += 1
+            step_lanes(A, n_lanes, timing.dt)
+    metrics = np.empty((n_lanes, len(METRIC_NAMES)))
+    for l in range(n_lanes):
+        metrics[l] = lane_metrics(A, l, timing.dt, n_updates[l], n_saturated[l], b.limits[l, 4])
     return metrics, n_trace
 
 

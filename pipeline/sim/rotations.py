@@ -119,3 +119,13 @@ def vee(S: np.ndarray) -> np.ndarray:
     out[1] = S[0, 2]
     out[2] = S[1, 0]
     return out
+
+
+@njit(cache=True)
+def attitude_error(Rd: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """e_R = 1/2 vee(Rd^T R - R^T Rd) = 1/2 vee(M - M^T), M = Rd^T R, written out (no BLAS call)."""
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = Rd[0, i] * R[0, j] + Rd[1, i] * R[1, j] + Rd[2, i] * R[2, j]
+    return 0.5 * vee(M - M.T)

@@ -1,4 +1,4 @@
-"""The simulator's entry point: one ``RunParams`` in, one ``RunResult`` out."""
+"""The simulator's entry points: ``RunParams`` in, ``RunResult`` out, one run or a batch side by side."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pandas as pd
 from pipeline.sim.controllers import CONTROLLER_KINDS, Gains
 from pipeline.sim.dynamics import Body
 from pipeline.sim.engines import EngineSet, msl_engines
-from pipeline.sim.kernel import (DIVERGENCE_CAUSES, METRIC_NAMES, STATUS_OK, TRACE_COLUMNS, Limits,
-                                 Timing, fly)
+from pipeline.sim.kernel import DIVERGENCE_CAUSES, METRIC_NAMES, STATUS_OK, TRACE_COLUMNS, Batch, Timing, fly
+from pipeline.sim.lanes import W
 from pipeline.sim.params import ParamError, RunParams
 from pipeline.sim.trajectories import TRAJECTORY_KINDS
 
@@ -75,31 +75,59 @@ def timing(p: RunParams, trace_hz: float) -> Timing:
                   p.dynamics_hz // p.position_hz, steps_per_trace, 1.0 / p.dynamics_hz)
 
 
-def simulate(p: RunParams, trace_hz: float = 0.0) -> RunResult:
-    """Fly one run. Noise comes from ``numpy.random.default_rng(p.seed)``: 12 sensor then 8
-    thruster standard normals per attitude update, drawn up front, scaled to each group's sigma."""
-    t = timing(p, trace_hz)
+def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
+    """One run's row of each ``Batch`` field. Noise comes from ``numpy.random.default_rng(p.seed)``:
+    12 sensor then 8 thruster standard normals per attitude update, drawn up front."""
     engines = engine_set(p)
     n_updates = -(-t.n_steps // t.steps_per_attitude)
     rng = np.random.default_rng(p.seed)
-    sensor_z = rng.standard_normal((n_updates, 12))
-    thrust_z = rng.standard_normal((n_updates, 8))
     relative, absolute = noise_levels(p)
-    limits = Limits(float(p.thrust_min_n), float(p.thrust_max_n),
-                    math.cos(math.radians(p.tilt_limit_deg)), float(p.error_limit_m), p.isp_s * G0)
-    n_trace_max = -(-t.n_steps // t.steps_per_trace) if t.steps_per_trace else 0
-    trace = np.empty((n_trace_max, len(TRACE_COLUMNS)))
-    traj_params = np.array([p.radius_m, p.period_s, p.altitude_m], dtype=float)
-    metrics, n_trace = fly(
-        CONTROLLER_KINDS[p.controller], TRAJECTORY_KINDS[p.trajectory], traj_params,
-        true_body(p), nominal_body(p), gains(p), t, limits,
-        np.ascontiguousarray(engines.allocation_pinv()), engines.directions,
-        np.ascontiguousarray(engines.torque_arms), relative, absolute, sensor_z, thrust_z, trace)
+    return dict(
+        controller=CONTROLLER_KINDS[p.controller], trajectory=TRAJECTORY_KINDS[p.trajectory],
+        trajectory_params=np.array([p.radius_m, p.period_s, p.altitude_m], dtype=float),
+        plant=np.array(true_body(p)), model=np.array(nominal_body(p)), gains=np.array(gains(p)),
+        limits=np.array([p.thrust_min_n, p.thrust_max_n, math.cos(math.radians(p.tilt_limit_deg)),
+                         p.error_limit_m, p.isp_s * G0], dtype=float),
+        pinv=engines.allocation_pinv(), directions=engines.directions, arms=engines.torque_arms,
+        noise_relative=relative, noise_absolute=absolute,
+        sensor_z=rng.standard_normal((n_updates, 12)), thrust_z=rng.standard_normal((n_updates, 8)))
+
+
+def fly_prepared(t: Timing, lanes: list[dict[str, np.ndarray]]) -> list[RunResult]:
+    """Fly prepared runs of timing ``t`` side by side, W at a time."""
+    results: list[RunResult] = []
+    for first in range(0, len(lanes), W):
+        group = lanes[first:first + W]
+        batch = Batch(**{f: np.ascontiguousarray(np.array([g[f] for g in group])) for f in Batch._fields})
+        n_trace_max = -(-t.n_steps // t.steps_per_trace) if t.steps_per_trace else 0
+        trace = np.empty((len(group), n_trace_max, len(TRACE_COLUMNS)))
+        metrics, n_trace = fly(t, batch, trace)
+        results += [result(metrics[i], trace[i, :n_trace[i]] if t.steps_per_trace else None)
+                    for i in range(len(group))]
+    return results
+
+
+def simulate_batch(params: list[RunParams], trace_hz: float = 0.0) -> list[RunResult]:
+    """Fly runs of one timing (dynamics, loop and trace rates, duration) side by side, W at a time;
+    each run's result is bit for bit the one it gets flown alone."""
+    t = timing(params[0], trace_hz)
+    if any(timing(p, trace_hz) != t for p in params):
+        raise ValueError("simulate_batch: the runs of a batch must share their timing")
+    return fly_prepared(t, [prepare(p, t) for p in params])
+
+
+def result(metrics: np.ndarray, trace: np.ndarray | None) -> RunResult:
+    """A RunResult of one lane's metrics and trace rows."""
     values = dict(zip(METRIC_NAMES, (float(v) for v in metrics)))
     code = int(values.pop("status_code"))
     return RunResult(
         status="ok" if code == STATUS_OK else "diverged",
         cause=DIVERGENCE_CAUSES.get(code, ""),
         metrics=values,
-        trace=pd.DataFrame(trace[:n_trace], columns=list(TRACE_COLUMNS)) if t.steps_per_trace else None,
+        trace=pd.DataFrame(trace, columns=list(TRACE_COLUMNS)) if trace is not None else None,
     )
+
+
+def simulate(p: RunParams, trace_hz: float = 0.0) -> RunResult:
+    """Fly one run (a batch of one)."""
+    return simulate_batch([p], trace_hz)[0]

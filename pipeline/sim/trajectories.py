@@ -1,9 +1,13 @@
 """Reference trajectories: desired position, velocity, acceleration and yaw at time t.
 
 Each trajectory is a compiled function ``f(t, params, out)`` that fills
-``out`` with (x, y, z, vx, vy, vz, ax, ay, az, yaw). To add one, write such a
+``out`` with (x, y, z, vx, vy, vz, ax, ay, az, yaw), evaluated exactly at every
+position update. Between updates the kernel needs only the desired position,
+at every dynamics step, for the metrics: each trajectory gives it as a uniform
+circle about (0, 0, h0) (``circle_form``: radius, angular rate, h0), which the
+kernel advances by one fixed rotation per step. To add one, write such a
 function, give it the next code in ``TRAJECTORY_KINDS`` and a branch in
-``desired``.
+``desired`` and in ``circle_form``.
 """
 
 from __future__ import annotations
@@ -43,3 +47,11 @@ def desired(kind: int, t: float, params: np.ndarray, out: np.ndarray) -> None:
         circle(t, params, out)
     else:
         hover(t, params, out)
+
+
+@njit(cache=True)
+def circle_form(kind: int, params: np.ndarray) -> tuple[float, float, float]:
+    """(radius, angular rate, h0) of the desired position as a uniform circle about (0, 0, h0)."""
+    if kind == 0:
+        return params[0], 2.0 * math.pi / params[1], params[2]
+    return 0.0, 0.0, params[2]

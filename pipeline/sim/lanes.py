@@ -1,0 +1,28 @@
+"""The batch table: every per-step quantity of up to ``W`` runs, one row each, one column per run.
+
+The kernel flies a batch of runs side by side: lane l of the batch is column
+l of one flat array ``A`` of ``ROWS x W`` float64, read as ``A[row * W + l]``.
+Rows sit at compile-time offsets in one array, so the compiler knows no two
+rows overlap and vectorises the per-step loop over lanes (SIMD), while each
+lane is computed with exactly the operations of a run flown alone: no lane
+ever reads another, so a run's numbers do not depend on its batch.
+"""
+
+from __future__ import annotations
+
+W = 8  # lanes per batch
+
+# the 13 states: position, velocity (inertial), quaternion (scalar first, body to inertial), body rate
+X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, P, Q, R = range(13)
+# held over each step: body-frame engine force and torque, and the sum of the thrusts (fuel)
+FX, FY, FZ, TX, TY, TZ, THRUST = range(13, 20)
+# the true plant: 1/m, 1/J per axis, the gyroscopic differences, gravity
+INV_M, INV_JX, INV_JY, INV_JZ, JZ_JY, JX_JZ, JY_JX, GRAVITY = range(20, 28)
+# the desired position as a uniform circle about (0, 0, h0): (cos, sin) of the phase, advanced one
+# fixed rotation per step and set exactly at every attitude update
+RADIUS, ALTITUDE, COS_STEP, SIN_STEP, COS, SIN = range(28, 34)
+# divergence limits
+COS_TILT_LIMIT, ERROR2_LIMIT = range(34, 36)
+# the run's metrics so far; STATUS 0 while it flies, then the code of its divergence; STEPS flown
+SQ_X, SQ_Y, SQ_Z, MAX_ERROR2, MIN_COS_TILT, LAST_ERROR2, FUEL, STATUS, STEPS = range(36, 45)
+ROWS = 45

@@ -11,7 +11,7 @@ import pandas as pd
 from pipeline.expand.runs import run_ids
 from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.load import load_spec
-from pipeline.store.columns import AXES
+from pipeline.store.row import AXES
 from pipeline.store.inventory import study_rows
 from pipeline.store.store import Store
 

@@ -1,12 +1,14 @@
-"""Pipeline overhead, parallel speed-up, memory and the main study's wall time. Run by hand:
+"""Pipeline speed as ratios, overhead, parallel speed-up, memory and the main study's wall time.
+Run by hand:
 
-    python benchmarks/bench_pipeline.py            # everything (about 4 minutes)
-    python benchmarks/bench_pipeline.py --no-snr   # without the 2-minute studies/snr.toml run
+    python benchmarks/bench_pipeline.py            # everything (a few minutes)
+    python benchmarks/bench_pipeline.py --no-snr   # without the studies/snr.toml run
 
-Prints: overhead per run (expand + dispatch + store) against compute, 1-job
-vs 2-job throughput with warm workers (target >= 1.8x) and the one-off
-start-up, the parent's memory through a 10,000-run study (flat = no growth),
-and the wall time of studies/snr.toml (target <= 150 s).
+Prints: a whole 240-run `pipeline run --jobs 2` against the floor loop of
+bench_sim.py, run in this process (target <= 0.8); overhead per run (expand +
+dispatch + store) against compute; 1-job vs 2-job throughput with warm workers
+(target >= 1.8x) and the one-off start-up; the parent's memory through a
+10,000-run study (flat = no growth); and the wall time of studies/snr.toml.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 import pandas as pd
 import psutil
 
+from bench_sim import floor_seconds
 from pipeline.commands.run import run_study
 
 from pipeline.expand.runs import expand
@@ -104,6 +107,19 @@ def speedup(folder: Path) -> None:
           "(interpreter, imports, two workers loading the compiled kernel)")
 
 
+def study_ratio(folder: Path) -> None:
+    """A whole `pipeline run --jobs 2` of 240 runs of 100 s at 5000 Hz (warm cache), against the
+    floor: the bare RK4 loop's time for those 240 runs, shared by two cores (target <= 0.8, issue 8)."""
+    timed_run(spec_file(folder, 2, 1.0), folder / "warm-cache", 2)  # the compiled cache exists
+    spec = spec_file(folder, 40, 100.0)
+    walls = [timed_run(spec, folder / f"study{i}", 2) for i in range(3)]
+    floor = floor_seconds(500_000, 2e-4)
+    share = 240 * floor / 2
+    print(f"study: 240 runs of 100 s in {min(walls):.2f} s (best of 3, whole process); floor "
+          f"{floor:.4f} s per run -> 240 x floor / 2 = {share:.2f} s; ratio {min(walls) / share:.2f} "
+          "(target <= 0.8)")
+
+
 def memory(folder: Path) -> None:
     """Resident memory of the parent, sampled through a 10,000-run study of 1 s runs."""
     spec = spec_file(folder, 1667, 1.0)
@@ -127,7 +143,7 @@ def memory(folder: Path) -> None:
 def snr_wall(folder: Path) -> None:
     """Wall time of the main study on two workers."""
     wall = timed_run(REPO / "studies" / "snr.toml", folder / "snr", 2)
-    print(f"studies/snr.toml: 2400 runs in {wall:.0f} s on 2 workers (target <= 150 s)")
+    print(f"studies/snr.toml: 2103 runs in {wall:.0f} s on 2 workers")
 
 
 def main() -> None:
@@ -136,6 +152,7 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
+        study_ratio(folder)
         overhead(folder)
         speedup(folder)
         memory(folder)

@@ -6,9 +6,8 @@ import argparse
 import signal
 import sys
 
-from pipeline.spec.load import SpecError
-from pipeline.store.store import StoreBusy, StorePathError
-from pipeline.version import VersionMismatch
+from pipeline.errors import RUN_ERRORS, USAGE_ERRORS, SpecError
+from pipeline.execute.warmup import start_workers
 
 
 def parser() -> argparse.ArgumentParser:
@@ -73,11 +72,16 @@ def positive(text: str) -> int:
 def dispatch(args: argparse.Namespace) -> int:
     """Run the chosen command; its exit status."""
     if args.command == "run":
-        from pipeline.commands.run import run_study
-
         if (args.backend == "dask") != (args.scheduler is not None):
             raise SpecError("--scheduler", None, "goes with --backend dask, and dask needs a scheduler address")
-        run_study(args.spec, args.store, args.jobs, args.backend, args.scheduler, args.quiet, args.rerun_stale)
+        warming = start_workers(args.jobs) if args.backend == "loky" and args.jobs > 1 else None
+        from pipeline.commands.run import run_study
+
+        try:
+            run_study(args.spec, args.store, args.jobs, args.backend, args.scheduler, args.quiet, args.rerun_stale)
+        finally:
+            if warming is not None:
+                warming.join()
         return 0
     if args.command == "expand":
         from pipeline.commands.expand import expand_study
@@ -110,10 +114,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return dispatch(args)
-    except (SpecError, StorePathError) as err:
+    except USAGE_ERRORS as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except (StoreBusy, VersionMismatch) as err:
+    except RUN_ERRORS as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

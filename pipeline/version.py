@@ -16,6 +16,7 @@ import ast
 import hashlib
 import os
 import shutil
+import sys
 from pathlib import Path
 
 ROOT_MODULE = "pipeline.execute.worker"  # what turns a Run into a stored row
@@ -80,10 +81,6 @@ def code_version(root: str = ROOT_MODULE) -> str:
 CODE_VERSION = code_version()
 
 
-class VersionMismatch(RuntimeError):
-    """Rows came back from a worker whose sources differ from this pipeline's (another version)."""
-
-
 def cache_base() -> Path:
     """Where the compiled caches live: $LANDER_MC_CACHE, else ~/.cache/lander-mc."""
     env = os.environ.get(CACHE_ENV)
@@ -95,15 +92,14 @@ def cache_base() -> Path:
 def guard_compiled_cache() -> Path:
     """Point numba's cache at <cache base>/numba-<CODE_VERSION> before any kernel is decorated.
 
-    Both the environment (inherited by worker processes, read again by numba's
-    compiler) and numba's loaded config are set, so the guard holds even when
+    The environment is set (numba reads it when imported, and again in its
+    compiler; worker processes inherit it), and so is numba's loaded config when
     numba was imported first. Caches of other versions beyond CACHES_KEPT are removed.
     """
-    import numba
-
     folder = cache_base() / f"numba-{CODE_VERSION}"
     os.environ["NUMBA_CACHE_DIR"] = str(folder)
-    numba.config.CACHE_DIR = str(folder)
+    if "numba" in sys.modules:
+        sys.modules["numba"].config.CACHE_DIR = str(folder)
     prune_caches(folder)
     return folder
 

@@ -13,7 +13,7 @@ import pytest
 
 from conftest import TINY, cli, sorted_rows
 from pipeline.commands.run import run_study
-from pipeline.store import Store
+from pipeline.store.store import Store
 
 RUNS = 4 * 400  # enough for several chunks of 500 rows
 

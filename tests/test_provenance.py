@@ -15,7 +15,7 @@ from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
 from pipeline.sim import RunParams, simulate
-from pipeline.store import Store
+from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION, source_files
 
 REPO = Path(__file__).resolve().parents[1]
@@ -34,7 +34,7 @@ kind = "linear"
 def test_the_code_version_covers_the_simulator_and_its_callees():
     modules = source_files()
     for name in ("pipeline.sim.kernel", "pipeline.sim.controllers", "pipeline.sim.dynamics",
-                 "pipeline.sim.rotations", "pipeline.sim.trajectories", "pipeline.store.columns",
+                 "pipeline.sim.rotations", "pipeline.sim.trajectories", "pipeline.store.row",
                  "pipeline.execute.worker"):
         assert name in modules
     assert not any(n.startswith(("analysis", "pipeline.commands")) for n in modules)

@@ -12,7 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import reference_model as ref
-from pipeline.sim.controllers import CONTROLLER_KINDS, Gains, attitude_loop, position_loop
+from pipeline.sim.codes import CONTROLLER_KINDS
+from pipeline.sim.controllers import Gains, attitude_loop, position_loop
 from pipeline.sim.dynamics import Body
 from pipeline.sim.engines import msl_engines
 from pipeline.sim.kernel import Limits, measure, realised_thrusts

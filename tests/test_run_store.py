@@ -13,7 +13,7 @@ from conftest import cli, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
-from pipeline.store import Store, StoreBusy
+from pipeline.store.store import Store, StoreBusy
 
 QUIET = {"quiet": True, "say": lambda s: None}
 

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from pipeline.sim import ParamError, RunParams, simulate
-from pipeline.sim.kernel import TRACE_COLUMNS
+from pipeline.sim.codes import TRACE_COLUMNS
 
 CONTROLLERS = ["linear", "geometric", "weighted_geometric"]
 G = 3.711

@@ -11,7 +11,7 @@ from pipeline.commands.status import open_store
 from pipeline.execute.worker import simulate_runs
 from pipeline.expand.runs import expand
 from pipeline.spec.load import SpecError, load_spec
-from pipeline.store.columns import METRIC_COLUMNS
+from pipeline.store.row import METRIC_COLUMNS
 from pipeline.store.inventory import study_rows
 from pipeline.version import CODE_VERSION
 

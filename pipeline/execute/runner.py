@@ -23,7 +23,8 @@ from pipeline.expand.run import Run
 from pipeline.sim.lanes import W
 from pipeline.store.columns import table
 from pipeline.store.store import Store
-from pipeline.version import CODE_VERSION, VersionMismatch
+from pipeline.errors import VersionMismatch
+from pipeline.version import CODE_VERSION
 
 BATCH_SECONDS = 0.5  # compute per dispatched task: loky's ~2 ms dispatch is then < 1%
 CHUNK_ROWS = 500  # rows per Parquet chunk at most

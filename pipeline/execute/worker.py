@@ -6,16 +6,19 @@ import os
 import signal
 import threading
 import time
+from typing import TYPE_CHECKING
 
-import pandas as pd
 from threadpoolctl import threadpool_limits
 
 from pipeline.expand.run import Run
 from pipeline.sim.kernel import Timing
 from pipeline.sim.simulate import fly_prepared, prepare, timing
-from pipeline.store.columns import run_row
+from pipeline.store.row import run_row
 
-Outcome = tuple[dict, pd.DataFrame | None]  # (stored row, trace or None)
+if TYPE_CHECKING:
+    import pandas as pd
+
+Outcome = tuple[dict, "pd.DataFrame | None"]  # (stored row, trace or None)
 
 
 def error(run: Run, err: Exception) -> Outcome:

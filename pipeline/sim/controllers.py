@@ -14,11 +14,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from pipeline.sim.codes import LINEAR, WEIGHTED_GEOMETRIC
 from pipeline.sim.dynamics import Body
 from pipeline.sim.rotations import attitude_error, euler_to_rotation, rotation_to_euler, wrap_angle
 
-CONTROLLER_KINDS = {"linear": 0, "geometric": 1, "weighted_geometric": 2}
-LINEAR, GEOMETRIC, WEIGHTED_GEOMETRIC = 0, 1, 2
 
 
 class Gains(NamedTuple):

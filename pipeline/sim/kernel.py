@@ -21,23 +21,13 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim import lanes as ln
+from pipeline.sim.codes import GROUNDED, LOST, METRIC_NAMES, NOT_FINITE, TILTED
 from pipeline.sim.controllers import Gains, attitude_loop, position_loop
 from pipeline.sim.dynamics import STATE_SIZE, Body, rk4_lane
 from pipeline.sim.lanes import W
 from pipeline.sim.rotations import quaternion_to_rotation, rotation_to_euler
 from pipeline.sim.trajectories import REFERENCE_SIZE, circle_form, desired
 
-STATUS_OK, NOT_FINITE, TILTED, GROUNDED, LOST = 0, 1, 2, 3, 4
-DIVERGENCE_CAUSES = {
-    NOT_FINITE: "state not finite",
-    TILTED: "tilt limit exceeded",
-    GROUNDED: "altitude below 0",
-    LOST: "position error limit exceeded",
-}
-METRIC_NAMES = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
-                "final_err_m", "status_code", "t_end_s")
-TRACE_COLUMNS = ("t", "x", "y", "z", "x_d", "y_d", "z_d", "phi", "theta", "psi",
-                 "phi_d", "theta_d", "psi_d") + tuple(f"thrust_{i}" for i in range(8))
 SENSOR_GROUPS = 4  # position, velocity, Euler angles, body rates (3 each)
 THRUST_GROUP = 4  # index of the thrusters in the noise level arrays
 

@@ -11,8 +11,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from pipeline.sim.controllers import CONTROLLER_KINDS
-from pipeline.sim.trajectories import TRAJECTORY_KINDS
+from pipeline.sim.codes import CONTROLLER_KINDS, TRAJECTORY_KINDS
 
 ENGINE_GEOMETRIES = ("msl", "custom")
 VECTOR_FIELDS = ("inertia_kg_m2", "inertia_scale")

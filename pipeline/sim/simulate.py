@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
-from pipeline.sim.controllers import CONTROLLER_KINDS, Gains
+from pipeline.sim.codes import CONTROLLER_KINDS, DIVERGENCE_CAUSES, METRIC_NAMES, STATUS_OK, TRACE_COLUMNS, TRAJECTORY_KINDS
+from pipeline.sim.controllers import Gains
 from pipeline.sim.dynamics import Body
 from pipeline.sim.engines import EngineSet, msl_engines
-from pipeline.sim.kernel import DIVERGENCE_CAUSES, METRIC_NAMES, STATUS_OK, TRACE_COLUMNS, Batch, Timing, fly
+from pipeline.sim.kernel import Batch, Timing, fly
 from pipeline.sim.lanes import W
 from pipeline.sim.params import ParamError, RunParams
-from pipeline.sim.trajectories import TRAJECTORY_KINDS
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 G0 = 9.80665  # standard gravity for the rocket equation (m/s^2)
 
@@ -120,6 +123,8 @@ def result(metrics: np.ndarray, trace: np.ndarray | None) -> RunResult:
     """A RunResult of one lane's metrics and trace rows."""
     values = dict(zip(METRIC_NAMES, (float(v) for v in metrics)))
     code = int(values.pop("status_code"))
+    if trace is not None:
+        import pandas as pd  # only for a kept trace: a worker that keeps none starts faster
     return RunResult(
         status="ok" if code == STATUS_OK else "diverged",
         cause=DIVERGENCE_CAUSES.get(code, ""),

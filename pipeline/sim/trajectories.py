@@ -6,7 +6,7 @@ position update. Between updates the kernel needs only the desired position,
 at every dynamics step, for the metrics: each trajectory gives it as a uniform
 circle about (0, 0, h0) (``circle_form``: radius, angular rate, h0), which the
 kernel advances by one fixed rotation per step. To add one, write such a
-function, give it the next code in ``TRAJECTORY_KINDS`` and a branch in
+function, give it the next code in ``codes.TRAJECTORY_KINDS`` and a branch in
 ``desired`` and in ``circle_form``.
 """
 
@@ -17,7 +17,6 @@ import math
 import numpy as np
 from numba import njit
 
-TRAJECTORY_KINDS = {"circle": 0, "hover": 1}
 REFERENCE_SIZE = 10
 
 

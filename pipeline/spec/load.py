@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pipeline.sim.kernel import METRIC_NAMES
+from pipeline.errors import SpecError
+from pipeline.sim.codes import METRIC_NAMES
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, ParamError, RunParams, parameter_fields
 from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 
@@ -31,14 +32,6 @@ METRICS = [m for m in METRIC_NAMES if m != "status_code"]
 MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
 DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, **MARGIN_REQUIREMENTS}
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-
-
-class SpecError(ValueError):
-    """A spec no run can be made from: the file, the key at fault and what is allowed."""
-
-    def __init__(self, path: Path | str, key: str | None, message: str) -> None:
-        where = f"{path}: {key}" if key else f"{path}"
-        super().__init__(f"{where}: {message}")
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,2 @@
-"""Stage 4: the Parquet result store."""
-
-from pipeline.store.store import Store, StoreBusy
-
-__all__ = ["Store", "StoreBusy"]
+"""Stage 4: the Parquet result store (store.py), its schema (columns.py), the row of one run
+(row.py, light enough for worker processes) and which rows belong to a study (inventory.py)."""

@@ -24,16 +24,9 @@ import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import tomli_w
 
+from pipeline.errors import StoreBusy, StorePathError
 from pipeline.store.columns import SCHEMA
 from pipeline.version import CODE_VERSION, installed
-
-
-class StoreBusy(RuntimeError):
-    """Another process holds the store's lock."""
-
-
-class StorePathError(ValueError):
-    """The store's folder cannot be one: a file, a folder of other things, or not creatable."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,23 @@
+"""The names and codes the compiled kernel shares with the rest of the pipeline.
+
+Plain constants, with no compiled code behind them, so that reading a spec or
+a store never has to load the simulator.
+"""
+
+from __future__ import annotations
+
+CONTROLLER_KINDS = {"linear": 0, "geometric": 1, "weighted_geometric": 2}
+LINEAR, GEOMETRIC, WEIGHTED_GEOMETRIC = 0, 1, 2
+TRAJECTORY_KINDS = {"circle": 0, "hover": 1}
+
+STATUS_OK, NOT_FINITE, TILTED, GROUNDED, LOST = 0, 1, 2, 3, 4
+DIVERGENCE_CAUSES = {
+    NOT_FINITE: "state not finite",
+    TILTED: "tilt limit exceeded",
+    GROUNDED: "altitude below 0",
+    LOST: "position error limit exceeded",
+}
+METRIC_NAMES = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
+                "final_err_m", "status_code", "t_end_s")
+TRACE_COLUMNS = ("t", "x", "y", "z", "x_d", "y_d", "z_d", "phi", "theta", "psi",
+                 "phi_d", "theta_d", "psi_d") + tuple(f"thrust_{i}" for i in range(8))

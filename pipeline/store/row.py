@@ -1,0 +1,55 @@
+"""The stored row of one finished run: its identity, parameters, outcome and metrics.
+
+Kept free of pyarrow and pandas, so that a worker process starts quickly;
+``pipeline/store/columns.py`` gives the same columns their Arrow types.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import fields
+from typing import Any
+
+from pipeline.expand.run import Run
+from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, RunParams
+from pipeline.sim.simulate import RunResult
+from pipeline.version import CODE_VERSION
+
+AXES = ("xx", "yy", "zz")
+METRIC_COLUMNS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
+                  "final_err_m")
+
+
+def parameter_values(params: RunParams | None) -> dict[str, Any]:
+    """The parameter columns of a run (all null when it has no valid parameters)."""
+    if params is None:
+        return {}
+    out: dict[str, Any] = {}
+    for f in fields(RunParams):
+        value = getattr(params, f.name)
+        if f.name == "seed":
+            continue
+        if f.name in VECTOR_FIELDS:
+            out.update({f"{f.name}_{a}": v for a, v in zip(AXES, value)})
+        elif f.name in MATRIX_FIELDS:
+            out[f.name] = None if value is None else json.dumps(value)
+        else:
+            out[f.name] = value
+    return out
+
+
+def run_row(run: Run, result: RunResult | None, error: str, wall_s: float) -> dict[str, Any]:
+    """The stored row of a run: its identity, parameters, outcome and metrics."""
+    row: dict[str, Any] = {
+        "run_id": run.run_id, "case_id": run.case_id, "replicate": run.replicate,
+        "seed": run.params.seed if run.params else None, "snr_db": run.snr_db, "random": run.random,
+        "code_version": CODE_VERSION, "wall_s": wall_s, **parameter_values(run.params),
+    }
+    if result is None:
+        row.update(status="error", error=error, cause="", t_end_s=math.nan,
+                   **{m: math.nan for m in METRIC_COLUMNS})
+    else:
+        row.update(status=result.status, error=None, cause=result.cause,
+                   t_end_s=result.metrics["t_end_s"], **{m: result.metrics[m] for m in METRIC_COLUMNS})
+    return row

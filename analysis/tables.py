@@ -44,10 +44,11 @@ class Analysis:
                 "margins_by_gm.csv": self.gm_bands, "stability_boundary.csv": self.boundary}
 
 
-def analyze(store: str | Path, jobs: int = 2) -> Analysis:
-    """Compute every table of the store at ``store``."""
+def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) -> Analysis:
+    """Compute every table of the store at ``store`` (of its study's rows, ``load(store)``,
+    unless they are given)."""
     doc = study(store)
-    runs = load(store)
+    runs = load(store) if runs is None else runs
     cases = case_columns(doc)
     req = dict(doc.get("requirements", {}))
     summ = summary(runs, cases, req, doc.get("sweep"))

@@ -1,49 +1,86 @@
-"""Margins of 10,000 runs on this machine (target <= 60 s). Run by hand:
+"""`pipeline analyze` of N distinct plants against N x 6 bare python-control calls. Run by hand:
 
-    python benchmarks/bench_margins.py
+    python benchmarks/bench_margins.py            # N = 600 and 3000
+    python benchmarks/bench_margins.py --n 10000
 
-Two stores of 10,000 runs with dispersed mass and per-axis inertia: a
-three-controller study with common random numbers (3,334 distinct plants, the
-usual case) and the worst case, every run its own plant. Prints seconds,
-distinct plants and loops per second.
+For each N: a store of N runs, every run its own plant (mass and per-axis
+inertia dispersed; short runs, since only the margins are timed); the wall
+time of a whole `pipeline analyze` process on it (two cores: load, every table,
+all six loops' margins, files written); and, in this process, the floor: one
+`control.stability_margins` call per loop on the same loops' transfer
+functions. Prints both and their ratio (target <= 0.7, issue 8).
 """
 
 from __future__ import annotations
 
+import argparse
+import subprocess
+import sys
+import tempfile
 import time
+import warnings
+from pathlib import Path
 
+import control
 import numpy as np
-import pandas as pd
+from scipy import signal
 
-from analysis.margins.table import PLANT_COLUMNS, margins_table
-from pipeline.sim import RunParams
+from analysis.margins.loops import run_loops
+from analysis.margins.table import PLANT_COLUMNS
+from analysis.store import load
 
-N_RUNS = 10_000
+SPEC = """
+[study]
+name = "margins"
+seed = 8
+replicates = {n}
+[simulation]
+duration_s = 0.2
+[noise]
+snr_db = 60.0
+[dispersions]
+mass_scale = {{ dist = "uniform", low = 0.8, high = 1.2 }}
+inertia_scale = {{ dist = "truncnorm", mean = 1.0, std = 0.1, low = 0.7, high = 1.3, per_axis = true }}
+"""
 
 
-def runs_table(n_plants: int, seed: int = 1) -> pd.DataFrame:
-    """N_RUNS rows cycling over ``n_plants`` dispersed plants with the nominal gains and rates."""
-    rng = np.random.default_rng(seed)
-    p = RunParams()
-    base = {c: getattr(p, c) for c in PLANT_COLUMNS if hasattr(p, c)}
-    plants = pd.DataFrame({
-        **{c: np.full(n_plants, v, dtype=float) for c, v in base.items()},
-        "mass_scale": rng.uniform(0.8, 1.2, n_plants),
-        **{f"inertia_scale_{a}": np.clip(rng.normal(1, 0.1, n_plants), 0.7, 1.3) for a in ("xx", "yy", "zz")},
-    })
-    rows = plants.iloc[np.arange(N_RUNS) % n_plants].reset_index(drop=True)
-    return rows.assign(run_id=[f"r{i:05d}" for i in range(N_RUNS)])
+def pipeline(*args: str) -> float:
+    """Wall seconds of a `pipeline` command in a fresh process."""
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "pipeline.cli", *args], check=True, capture_output=True)
+    return time.perf_counter() - t
+
+
+def floor_seconds(store: Path) -> tuple[float, int]:
+    """Seconds of one bare ``stability_margins`` call per loop of the store's plants, and the loops."""
+    plants = load(store)[PLANT_COLUMNS].drop_duplicates().to_dict("records")
+    tfs = []
+    for p in plants:
+        for loop in run_loops(p).values():
+            num, den = signal.ss2tf(loop.A, loop.B, loop.K, np.zeros((1, 1)))
+            tfs.append(control.tf(num[0], den, dt=loop.T))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t = time.perf_counter()
+        for tf in tfs:
+            control.stability_margins(tf)
+        return time.perf_counter() - t, len(tfs)
 
 
 def main() -> None:
-    for label, n_plants in (("3 controllers, common random numbers", N_RUNS // 3 + 1),
-                            ("every run its own plant", N_RUNS)):
-        runs = runs_table(n_plants)
-        t = time.perf_counter()
-        m = margins_table(runs, jobs=2)
-        s = time.perf_counter() - t
-        print(f"{label}: {N_RUNS} runs, {n_plants} plants, {len(m)} rows in {s:.1f} s on 2 workers "
-              f"({n_plants * 6 / s:.0f} loops/s; target <= 60 s)")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, nargs="+", default=[600, 3000], help="distinct plants")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in args.n:
+            spec = Path(tmp) / f"margins{n}.toml"
+            spec.write_text(SPEC.format(n=n))
+            store = Path(tmp) / f"store{n}"
+            pipeline("run", str(spec), "--store", str(store), "--quiet")
+            analyze = min(pipeline("analyze", str(store)) for _ in range(2))
+            floor, loops = floor_seconds(store)
+            print(f"{n} plants ({loops} loops): pipeline analyze {analyze:.2f} s (whole process, 2 cores); "
+                  f"bare stability_margins calls {floor:.2f} s; ratio {analyze / floor:.2f} (target <= 0.7)")
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from numba import njit
 
 from pipeline.sim import RunParams, simulate
 from pipeline.sim.lanes import W
-from pipeline.sim.simulate import simulate_batch
+from pipeline.sim.flight import simulate_batch
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 TARGET_ALONE = 1.3

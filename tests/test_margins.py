@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from analysis.margins.compute import loop_margins
 from analysis.margins.loops import double_integrator, lateral, run_loops
@@ -105,3 +107,48 @@ def test_disk_margin_grid_finds_the_sharp_peak_of_a_lightly_damped_loop():
     L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)
     dense = control.disk_margins(L, np.geomspace(1e-3 * math.pi / loop.T, math.pi / loop.T, 20000))[0]
     assert m["disk_margin"] == pytest.approx(dense, rel=0.01)
+
+
+def assert_same_margins(fast: dict, lib: dict, where: str) -> None:
+    """The batched margins of a loop against python-control's (compute.loop_margins)."""
+    assert fast["stable"] == lib["stable"], where
+    for col, tol in (("gm_db", 0.01), ("pm_deg", 0.1), ("wgc_rad_s", 1e-6), ("wpc_rad_s", 1e-6),
+                     ("delay_margin_s", 1e-4), ("disk_margin", 1e-6)):
+        a, b = fast[col], lib[col]
+        if math.isnan(b) or math.isinf(b):
+            assert a == b or (math.isnan(a) and math.isnan(b)), (where, col, a, b)
+        else:
+            assert a == pytest.approx(b, abs=tol, rel=tol), (where, col, a, b)
+    a, b = fast["gm_db_control"], lib["gm_db_control"]
+    if math.isfinite(b) and b > -100:
+        assert a == pytest.approx(b, abs=0.01), (where, "gm_db_control", a, b)
+    else:  # the library's documented pitfall (a round-off gain at z = 1): round-off or inf here too
+        assert a == b or a < -100, (where, "gm_db_control", a, b)
+
+
+def test_batched_margins_agree_with_python_control_over_the_gain_grid():
+    from analysis.margins.batched import many_margins
+
+    plants = [{**NOMINAL, "kp_xy": kp, "kd_xy": kd} for kp in (0.02, 0.1, 0.25, 0.6, 1.0)
+              for kd in (0.1, 0.36, 0.72, 1.5, 2.5)]
+    plants += [{**NOMINAL, "kp_att": kp, "kd_att": kd, "kp_z": kp / 4, "kd_z": kd / 2}
+               for kp in (1.0, 20.0, 60.0) for kd in (0.5, 15.0, 25.0)]
+    loops = [(i, name, loop) for i, p in enumerate(plants) for name, loop in run_loops(p).items()]
+    fast = many_margins([l for _, _, l in loops])
+    stable = [m["stable"] for m in fast]
+    assert any(stable) and not all(stable)
+    for (i, name, loop), m in zip(loops, fast):
+        assert_same_margins(m, loop_margins(loop), f"plant {i} {name}")
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
+       st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0), st.floats(0.5, 3.0))
+def test_batched_margins_agree_with_python_control_on_drawn_plants(m, jx, jy, jz, kp_xy, kd_xy, kp_z, kd_z):
+    from analysis.margins.batched import many_margins
+
+    p = {**NOMINAL, "mass_scale": m, "inertia_scale_xx": jx, "inertia_scale_yy": jy, "inertia_scale_zz": jz,
+         "kp_xy": kp_xy, "kd_xy": kd_xy, "kp_z": kp_z, "kd_z": kd_z}
+    loops = run_loops(p)
+    for (name, loop), fast in zip(loops.items(), many_margins(list(loops.values()))):
+        assert_same_margins(fast, loop_margins(loop), name)

@@ -153,7 +153,7 @@ def mixed_runs() -> list:
 
 @pytest.mark.parametrize("size", [1, 3, 4, 5, 8, 11])
 def test_a_run_in_a_batch_is_bit_for_bit_the_run_flown_alone(size):
-    from pipeline.sim.simulate import simulate_batch
+    from pipeline.sim.flight import simulate_batch
 
     runs = mixed_runs()[:size]
     together = simulate_batch(runs, trace_hz=10)

@@ -19,12 +19,9 @@ import control
 import numpy as np
 from scipy import signal
 
+from analysis.margins.grid import GAIN_CEILING, disk_grid, refined
 from analysis.margins.loops import Loop
 
-GAIN_CEILING = 1e4  # above this factor the gain margin is reported as inf
-DISK_GRID = 32  # coarse disk-margin grid (log-spaced, up to pi/T), refined by DISK_REFINE
-DISK_REFINE = 12  # points between the grid's neighbours of its worst frequency
-CROSSOVER_SEEDS = (0.9, 0.95, 0.98, 0.995, 1.0, 1.005, 1.02, 1.05, 1.1)  # grid points about w_gc, w_pc
 
 
 def spectral_radius(A: np.ndarray) -> float:
@@ -59,17 +56,11 @@ def gain_margin(loop: Loop) -> tuple[float, float]:
 
 
 def disk_margin(L: control.StateSpace, T: float, crossovers: tuple[float, ...]) -> float:
-    """python-control's balanced disk margin on a log grid up to pi/T, seeded at the crossover
-    frequencies (a lightly damped loop's peak of |S| is too sharp for any coarse grid) and
-    refined between the neighbours of the grid's worst frequency."""
-    nyquist = math.pi / T
-    seeds = [w * f for w in crossovers if np.isfinite(w) and 0 < w <= nyquist for f in CROSSOVER_SEEDS]
-    grid = np.unique(np.clip(np.r_[np.geomspace(1e-3 * nyquist, nyquist, DISK_GRID), seeds],
-                             1e-3 * nyquist, nyquist))
+    """python-control's balanced disk margin on ``disk_grid``, refined about its worst frequency."""
+    grid = disk_grid(T, crossovers)
     alphas = control.disk_margins(L, grid, returnall=True)[0]
     k = int(np.argmin(alphas))
-    fine = np.geomspace(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)], DISK_REFINE)
-    return float(min(alphas[k], control.disk_margins(L, fine)[0]))
+    return float(min(alphas[k], control.disk_margins(L, refined(grid, k))[0]))
 
 
 def loop_margins(loop: Loop) -> dict[str, float | bool]:

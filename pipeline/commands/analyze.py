@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pyarrow as pa
 
+from analysis.store import load
 from analysis.tables import Analysis, analyze
-from pipeline.commands.run import Print
+from pipeline.commands import Print
 from pipeline.commands.status import open_store
 from pipeline.expand.runs import run_ids
 from pipeline.spec.load import SpecError, load_spec
@@ -45,13 +46,14 @@ def headline(result: Analysis) -> list[str]:
 def analyze_store(store_dir: str | Path, jobs: int = 2, say: Print = print) -> Analysis:
     """Compute and write the analysis of a store; print what was written."""
     store = open_store(store_dir)
-    version = store.code_version()
-    inventory = take_inventory(store.scan(), run_ids(load_spec(store.spec_path)), version)
-    if not inventory.done:
+    runs = load(store.root)
+    if runs.empty:
+        version = store.code_version()
+        inventory = take_inventory(store.scan(), run_ids(load_spec(store.spec_path)), version)
         stale = f"; {inventory.stale} rows of another code version are stale" if inventory.stale else ""
         raise SpecError(store.root, None, f"holds no runs of its study at code version {version} yet{stale} "
                                           "(pipeline run first)")
-    result = analyze(store.root, jobs)
+    result = analyze(store.root, jobs, runs)
     for path in write_analysis(store, result):
         say(f"wrote {path}")
     for line in headline(result):

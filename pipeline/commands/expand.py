@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipeline.commands.run import Print
+from pipeline.commands import Print
 from pipeline.expand.runs import cases, estimated_seconds
 from pipeline.spec.load import load_spec
 

@@ -6,7 +6,7 @@ import dataclasses
 import math
 from pathlib import Path
 
-from pipeline.commands.run import Print
+from pipeline.commands import Print
 from pipeline.commands.status import open_store
 from pipeline.execute.worker import simulate_runs
 from pipeline.expand.runs import expand

@@ -7,7 +7,7 @@ from pathlib import Path
 from analysis.figures import all_figures
 from analysis.report import write_report
 from pipeline.commands.analyze import analyze_store
-from pipeline.commands.run import Print
+from pipeline.commands import Print
 
 
 def report_store(store_dir: str | Path, jobs: int = 2, say: Print = print) -> Path:

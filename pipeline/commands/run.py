@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import pandas as pd
 
+from pipeline.commands import Print
 from pipeline.execute.runner import execute
 from pipeline.expand.runs import case_label, cases, estimated_seconds, expand, run_ids
 from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
 from pipeline.store.inventory import Inventory, study_rows, take_inventory
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
-
-Print = Callable[[str], None]
 
 
 def default_store(spec: Spec) -> Path:

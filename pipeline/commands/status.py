@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pipeline.commands.run import Print
+from pipeline.commands import Print
 from pipeline.expand.runs import run_ids
 from pipeline.spec.load import SpecError, load_spec
 from pipeline.store.inventory import take_inventory

@@ -12,7 +12,7 @@ from threadpoolctl import threadpool_limits
 
 from pipeline.expand.run import Run
 from pipeline.sim.kernel import Timing
-from pipeline.sim.simulate import fly_prepared, prepare, timing
+from pipeline.sim.flight import fly_prepared, prepare, timing
 from pipeline.store.row import run_row
 
 if TYPE_CHECKING:

@@ -19,7 +19,7 @@ import numpy as np
 
 from pipeline.expand.run import Run
 from pipeline.sim.params import ParamError, RunParams
-from pipeline.spec.dispersions import draw_all
+from pipeline.spec.dispersions import as_parameters, draw, first_draws
 from pipeline.spec.load import Spec, case_params
 
 DRAW_TRIES = 100  # joint draws tried per replicate before a run is recorded as an error
@@ -49,14 +49,16 @@ def replicate_seed(study_seed: int, replicate: int) -> int:
     return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
-def resolve(case: Case, seed: int, spec: Spec) -> tuple[RunParams | None, str]:
-    """Run parameters of one (case, replicate): the first joint draw that gives a valid vehicle."""
+def resolve(case: Case, seed: int, first: dict[str, np.ndarray], spec: Spec) -> tuple[RunParams | None, str]:
+    """Run parameters of one (case, replicate): the first joint draw that gives a valid vehicle
+    (``first`` is the replicate's first draw; later tries are drawn only when it is refused)."""
     if not spec.dispersions:
         return case.params.replace(seed=seed), ""
     last = ""
-    for draw in draw_all(spec.dispersions, seed, DRAW_TRIES):
+    for t in range(DRAW_TRIES):
+        values = first if t == 0 else draw(spec.dispersions, seed, t)
         try:
-            return case.params.replace(**draw, seed=seed), ""
+            return case.params.replace(**as_parameters(values, spec.dispersions), seed=seed), ""
         except ParamError as err:
             last = str(err)
     return None, f"no valid dispersion draw in {DRAW_TRIES} tries; last: {last}"
@@ -76,9 +78,10 @@ def cases(spec: Spec) -> list[Case]:
 def expand(spec: Spec) -> Iterator[Run]:
     """Every run of the study, case by case, replicate by replicate, made as it is asked for."""
     seeds = [replicate_seed(spec.seed, r) for r in range(spec.replicates)]
+    first = first_draws(spec.dispersions, seeds)
     for case in cases(spec):
         for r in range(case.replicates):
-            params, problem = resolve(case, seeds[r], spec)
+            params, problem = resolve(case, seeds[r], {k: v[r] for k, v in first.items()}, spec)
             identity = (params.identity() if params
                         else {"case": case.case_id, "seed": seeds[r], "problem": problem})
             yield Run(digest(identity, 16), case.case_id, case.values, r, params, problem,

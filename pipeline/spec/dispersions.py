@@ -1,11 +1,14 @@
-"""Per-run random draws of parameters: uniform, normal and truly truncated normal (scipy.stats)."""
+"""Per-run random draws of parameters: uniform, normal and truly truncated normal (scipy.stats).
+
+Every draw is a uniform from the parameter's own stream of the replicate's
+seed, mapped through the distribution's inverse CDF.
+"""
 
 from __future__ import annotations
 
 import zlib
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Iterator
 
 import numpy as np
 from scipy import stats
@@ -42,17 +45,34 @@ class Dispersion:
         key = zlib.crc32(self.name.encode())
         return np.random.default_rng(np.random.SeedSequence(run_seed, spawn_key=(1, key)))
 
+    @property
+    def width(self) -> int:
+        """Uniforms per draw: 3 for a per-axis vector, else 1."""
+        return 3 if self.per_axis else 1
 
-def draw_all(dispersions: tuple[Dispersion, ...], run_seed: int, tries: int) -> Iterator[dict[str, object]]:
-    """Up to ``tries`` successive joint draws for one replicate, made as they are asked for.
+    def uniforms(self, run_seed: int, tries: int) -> np.ndarray:
+        """The first ``tries`` draws' uniforms of a run (tries x width): its stream, in order, so
+        that try t is the same however many are asked for."""
+        return self.stream(run_seed).random((tries, self.width))
 
-    The caller takes the first valid one, conditioning on physical validity (e.g. an
-    inertia that a rigid body can have) by rejection: true truncation, never clipping.
-    """
-    columns: dict[str, np.ndarray] = {}
-    for d in dispersions:
-        size = (tries, 3) if d.per_axis else (tries,)
-        columns[d.name] = d.frozen.rvs(size=size, random_state=d.stream(run_seed))
-    for i in range(tries):
-        yield {name: (tuple(float(v) for v in values[i]) if values.ndim == 2 else float(values[i]))
-               for name, values in columns.items()}
+    def values(self, u: np.ndarray) -> np.ndarray:
+        """Draws from the distribution by its inverse CDF (a truncated normal through its own ppf:
+        true truncation)."""
+        return self.frozen.ppf(u)
+
+
+def first_draws(dispersions: tuple[Dispersion, ...], seeds: list[int]) -> dict[str, np.ndarray]:
+    """The first joint draw of every replicate (replicates x width per dispersion), the inverse
+    CDFs applied once to all replicates."""
+    return {d.name: d.values(np.array([d.uniforms(seed, 1)[0] for seed in seeds])) for d in dispersions}
+
+
+def draw(dispersions: tuple[Dispersion, ...], run_seed: int, t: int) -> dict[str, np.ndarray]:
+    """Try t (0 first) of the joint draw of one replicate."""
+    return {d.name: d.values(d.uniforms(run_seed, t + 1)[t]) for d in dispersions}
+
+
+def as_parameters(draws: dict[str, np.ndarray], dispersions: tuple[Dispersion, ...]) -> dict[str, object]:
+    """A joint draw as run parameters: floats, or 3-tuples for per-axis vectors."""
+    return {d.name: tuple(float(v) for v in draws[d.name]) if d.per_axis else float(draws[d.name][0])
+            for d in dispersions}

@@ -9,12 +9,14 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pipeline.expand.run import Run
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, RunParams
-from pipeline.sim.simulate import RunResult
 from pipeline.version import CODE_VERSION
+
+if TYPE_CHECKING:
+    from pipeline.sim.flight import RunResult
 
 AXES = ("xx", "yy", "zz")
 METRIC_COLUMNS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",

@@ -1,4 +1,4 @@
-"""The simulator's entry points: ``RunParams`` in, ``RunResult`` out, one run or a batch side by side."""
+"""The simulator's entry points (flight of runs): ``RunParams`` in, ``RunResult`` out, one run or a batch side by side."""
 
 from __future__ import annotations
 

@@ -1,0 +1,191 @@
+"""Margins of many sampled-data loops at once: numpy over stacks of loops of one size.
+
+The same quantities and definitions as ``compute.loop_margins``, which calls
+python-control (the engine of record), computed for a whole stack of loops per
+numpy call:
+
+- ``gm_db``: the spectral-radius gain margin of ``compute.gain_margin``, its
+  scan and bisection run on every loop in step;
+- ``pm_deg``, ``wgc_rad_s``, ``gm_db_control``: python-control's polynomial
+  method of ``stability_margins`` (the roots of num(z) num(1/z) - den(z)
+  den(1/z), and of num(z) den(1/z) - num(1/z) den(z), on the unit circle;
+  the same root filter and the same choice of the most critical crossing);
+- ``disk_margin``: ``disk_margins``' balanced disk margin, 1 / |S - 1/2|
+  with S = 1 / (1 + L), on the grid of ``grid.disk_grid``.
+
+tests/test_margins.py holds every column to python-control's on every loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from analysis.margins.grid import GAIN_CEILING, disk_grid, refined
+from analysis.margins.loops import Loop
+
+BISECTIONS = 30  # as compute.gain_margin
+
+
+def stack(loops: list[Loop]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B K, K, T) of loops of one state size, stacked on a first axis."""
+    A = np.array([l.A for l in loops])
+    B = np.array([l.B for l in loops])
+    K = np.array([l.K for l in loops])
+    return A, B @ K, K, np.array([l.T for l in loops])
+
+
+def spectral_radius(M: np.ndarray) -> np.ndarray:
+    """The largest eigenvalue magnitude of each matrix of a stack."""
+    return np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
+
+
+def gain_margins(A: np.ndarray, BK: np.ndarray, T: np.ndarray, stable: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(factor, phase-crossover rad/s) of ``compute.gain_margin`` for every loop of a stack."""
+    rows = np.arange(len(A))
+
+    def stable_at(g: np.ndarray) -> np.ndarray:
+        return spectral_radius(A - g[:, None, None] * BK) < 1.0
+
+    grid = np.where(stable[:, None], np.geomspace(1.0, GAIN_CEILING, 24),
+                    np.geomspace(1.0, 1.0 / GAIN_CEILING, 24))
+    flips = np.stack([stable_at(g) != stable for g in grid[:, 1:].T], axis=1)
+    found = flips.any(axis=1)
+    first = np.argmax(flips, axis=1) + 1
+    lo, hi = grid[rows, first - 1], grid[rows, first]  # same side as g = 1, other side
+    for _ in range(BISECTIONS):
+        mid = np.sqrt(lo * hi)
+        same = stable_at(mid) == stable
+        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    g = np.sqrt(lo * hi)
+    eig = np.linalg.eigvals(A - g[:, None, None] * BK)
+    crossing = eig[rows, np.argmin(np.abs(np.abs(eig) - 1.0), axis=1)]
+    return (np.where(found, g, np.where(stable, math.inf, 0.0)),
+            np.where(found, np.abs(np.angle(crossing)) / T, math.nan))
+
+
+def characteristic(M: np.ndarray) -> np.ndarray:
+    """det(zI - M) of each matrix of a stack: coefficients, highest power first."""
+    lam = np.linalg.eigvals(M)
+    c = np.ones((len(M), 1), dtype=complex)
+    for i in range(lam.shape[1]):
+        c = np.pad(c, ((0, 0), (0, 1))) - np.pad(c * lam[:, i:i + 1], ((0, 0), (1, 0)))
+    return c.real
+
+
+def polymul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row by row, the product of two stacks of polynomials."""
+    out = np.zeros((len(a), a.shape[1] + b.shape[1] - 1))
+    for i in range(a.shape[1]):
+        out[:, i:i + b.shape[1]] += a[:, i:i + 1] * b
+    return out
+
+
+def polyval(p: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Row by row, a stack of polynomials at its row of points (Horner)."""
+    out = np.zeros(z.shape, dtype=complex)
+    for k in range(p.shape[1]):
+        out = out * z + p[:, k:k + 1]
+    return out
+
+
+def roots(p: np.ndarray) -> np.ndarray:
+    """The roots of each polynomial of a stack (companion eigenvalues, as numpy.roots), NaN-padded
+    where a vanishing leading coefficient lowers the degree."""
+    n = p.shape[1] - 1
+    full = np.abs(p[:, 0]) > 1e-13 * np.max(np.abs(p), axis=1)
+    out = np.full((len(p), n), np.nan, dtype=complex)
+    C = np.zeros((int(full.sum()), n, n))
+    C[:, 0, :] = -p[full, 1:] / p[full, :1]
+    C[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+    out[full] = np.linalg.eigvals(C)
+    for i in np.flatnonzero(~full):
+        r = np.roots(p[i])
+        out[i, :len(r)] = r
+    return out
+
+
+def on_circle(z: np.ndarray, T: np.ndarray, eps: float, zero: bool) -> tuple[np.ndarray, np.ndarray]:
+    """python-control's root filter: |z| within eps of 1, angle in [0, pi), and the frequency
+    > 0 (>= 0 with ``zero``); the mask and the frequencies (rad/s)."""
+    with np.errstate(invalid="ignore"):
+        arg = np.angle(z)
+        w = arg / T[:, None]
+        keep = (np.abs(np.abs(z) - 1.0) < eps) & (arg >= 0) & (arg < np.pi) & ((w >= 0) if zero else (w > 0))
+    return keep, w
+
+
+def crossings(num: np.ndarray, den: np.ndarray, T: np.ndarray) -> dict[str, np.ndarray]:
+    """Phase margin and its crossover, and the library's gain margin, as ``stability_margins``."""
+    rows = np.arange(len(num))
+    rnum, rden = num[:, ::-1], den[:, ::-1]
+    p2 = polymul(den, rden)
+    eps = np.finfo(float).eps ** (1 / p2.shape[1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zc = roots(polymul(num, rnum) - p2)  # |L| = 1
+        keep, w = on_circle(zc, T, eps, zero=False)
+        pm = np.remainder(np.angle(polyval(num, zc) / polyval(den, zc), deg=True), 360.0) - 180.0
+        i = np.argmin(np.where(keep, np.abs(pm), np.inf), axis=1)
+        has_pm = keep[rows, i]
+        zr = roots(polymul(num, rden) - polymul(rnum, den))  # L real
+        keep_r, _ = on_circle(zr, T, eps, zero=True)
+        Lr = polyval(num, zr) / polyval(den, zr)
+        keep_r &= (Lr.real < 0) | ((Lr.real == 0) & (Lr.imag <= 0))  # numpy's complex ordering, <= 0
+        gm = 1.0 / np.abs(Lr)
+        score = np.where(keep_r, np.abs(np.log(gm)), np.inf)
+    j = np.argmin(score, axis=1)
+    has_gm = np.isfinite(score[rows, j])
+    return {"pm": np.where(has_pm, pm[rows, i], math.inf), "wgc": np.where(has_pm, w[rows, i], math.nan),
+            "gm": np.where(has_gm, gm[rows, j], math.inf)}
+
+
+def disk_margin(num: np.ndarray, den: np.ndarray, T: float, crossovers: tuple[float, float]) -> float:
+    """The balanced disk margin min 1 / |S - 1/2| of one loop on ``disk_grid``, refined as
+    ``compute.disk_margin``."""
+    def alpha(w: np.ndarray) -> np.ndarray:
+        z = np.exp(1j * w * T)
+        L = np.polyval(num, z) / np.polyval(den, z)
+        return 1.0 / np.abs(1.0 / (1.0 + L) - 0.5)
+
+    grid = disk_grid(T, crossovers)
+    alphas = alpha(grid)
+    k = int(np.argmin(alphas))
+    return float(min(alphas[k], alpha(refined(grid, k)).min()))
+
+
+def stack_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
+    """``compute.loop_margins`` of every loop of a stack of one state size."""
+    A, BK, _, T = stack(loops)
+    closed = A - BK
+    stable = spectral_radius(closed) < 1.0
+    factor, wpc = gain_margins(A, BK, T, stable)
+    den = characteristic(A)
+    num = characteristic(closed) - den  # det(zI - A + BK) = det(zI - A) (1 + L(z)), SISO
+    lib = crossings(num, den, T)
+    out = []
+    for i in range(len(loops)):
+        pm = float(lib["pm"][i]) if np.isfinite(lib["pm"][i]) else math.nan
+        wgc = float(lib["wgc"][i]) if np.isfinite(lib["wgc"][i]) and lib["wgc"][i] > 0 else math.nan
+        ok = bool(stable[i])
+        out.append({
+            "gm_db": 20.0 * math.log10(factor[i]) if factor[i] > 0 else -math.inf,
+            "gm_db_control": 20.0 * math.log10(lib["gm"][i]) if np.isfinite(lib["gm"][i]) and lib["gm"][i] > 0
+            else math.inf,
+            "pm_deg": pm, "wgc_rad_s": wgc, "wpc_rad_s": float(wpc[i]),
+            "delay_margin_s": math.radians(pm) / wgc if ok and pm > 0 and np.isfinite(wgc) else math.nan,
+            "disk_margin": disk_margin(num[i], den[i], T[i], (wgc, float(wpc[i]))) if ok else math.nan,
+            "stable": ok,
+        })
+    return out
+
+
+def many_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
+    """``compute.loop_margins`` of every loop, stacked by state size."""
+    out: list[dict | None] = [None] * len(loops)
+    for n in sorted({l.A.shape[0] for l in loops}):
+        idx = [i for i, l in enumerate(loops) if l.A.shape[0] == n]
+        for i, m in zip(idx, stack_margins([loops[i] for i in idx])):
+            out[i] = m
+    return out

@@ -7,7 +7,7 @@ import signal
 import sys
 
 from pipeline.errors import RUN_ERRORS, USAGE_ERRORS, SpecError
-from pipeline.execute.warmup import start_workers
+from pipeline.execute.tasks import start_workers
 
 
 def parser() -> argparse.ArgumentParser:

@@ -13,18 +13,21 @@ import os
 import sys
 import time
 from contextlib import ExitStack
-from typing import Iterable, Iterator
+from typing import TYPE_CHECKING, Iterable, Iterator
 
 from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
-from pipeline.execute.worker import Outcome, run_batch
+from pipeline.execute.tasks import run_batch
 from pipeline.expand.run import Run
 from pipeline.sim.lanes import W
 from pipeline.store.columns import table
 from pipeline.store.store import Store
 from pipeline.errors import VersionMismatch
 from pipeline.version import CODE_VERSION
+
+if TYPE_CHECKING:
+    from pipeline.execute.worker import Outcome
 
 BATCH_SECONDS = 0.5  # compute per dispatched task: loky's ~2 ms dispatch is then < 1%
 CHUNK_ROWS = 500  # rows per Parquet chunk at most

@@ -3,12 +3,19 @@
 For notebooks: ``analysis.load(store)`` gives the runs as a DataFrame, and the
 tables are functions over DataFrames (``analysis.summary``, ``analysis.paired``,
 ``analysis.margins_table``); ``analysis.analyze(store)`` computes them all.
+They are imported when first asked for, so that the pipeline can use
+``analysis.stats`` alone.
 """
 
-from analysis.margins.table import margins_table
-from analysis.stats.paired import paired
-from analysis.stats.summary import summary
-from analysis.store import load
-from analysis.tables import analyze
+from importlib import import_module
 
-__all__ = ["analyze", "load", "margins_table", "paired", "summary"]
+API = {"analyze": "analysis.tables", "load": "analysis.store", "margins_table": "analysis.margins.table",
+       "paired": "analysis.stats.paired", "summary": "analysis.stats.summary"}
+__all__ = list(API)
+
+
+def __getattr__(name: str):
+    """The notebook API, from the module that defines each name."""
+    if name in API:
+        return getattr(import_module(API[name]), name)
+    raise AttributeError(f"module 'analysis' has no attribute {name!r}")

@@ -161,9 +161,32 @@ def margins_scatter(a: Analysis, folder: Path) -> Path | None:
     return save(fig, folder / "margins_scatter.png")
 
 
+def sensitivity_bars(a: Analysis, folder: Path) -> Path | None:
+    """S1 and ST of each parameter for the MSEs (first case), with SALib's 95% intervals."""
+    t = a.sensitivity
+    if t.empty:
+        return None
+    metrics = [m for m in ("mse_x", "mse_y", "mse_z", "max_tilt_deg") if m in set(t["metric"])]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(3.6 * len(metrics), 3.8), sharey=True, squeeze=False)
+    first = t.drop_duplicates(a.case_cols).iloc[0] if a.case_cols else None
+    for ax, m in zip(axes[0], metrics):
+        d = t[t["metric"] == m]
+        if first is not None:
+            d = d[(d[a.case_cols] == first[a.case_cols]).all(axis=1)]
+        x = np.arange(len(d))
+        ax.bar(x - 0.2, d["S1"], 0.4, yerr=d["S1_conf"], label="S1", color="tab:blue")
+        ax.bar(x + 0.2, d["ST"], 0.4, yerr=d["ST_conf"], label="ST", color="tab:orange")
+        ax.set_xticks(x, d["parameter"], rotation=45, ha="right")
+        ax.set(title=m, ylim=(-0.1, 1.1))
+    axes[0][0].set_ylabel("Sobol' index")
+    axes[0][0].legend(fontsize=8)
+    return save(fig, folder / "sensitivity.png")
+
+
 def all_figures(a: Analysis, store: Path, folder: Path) -> list[Path]:
     """Every figure that applies to the store."""
     folder.mkdir(parents=True, exist_ok=True)
     made = [gains_mse(a, folder), stability_map(a, folder), altitude_traces(a, store, folder),
-            noisy_trajectory(a, store, folder), mse_by_snr(a, folder), margins_scatter(a, folder)]
+            noisy_trajectory(a, store, folder), mse_by_snr(a, folder), margins_scatter(a, folder),
+            sensitivity_bars(a, folder)]
     return [p for p in made if p is not None]

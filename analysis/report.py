@@ -44,6 +44,7 @@ def summary_section(a: Analysis) -> list[str]:
     t["random"], t["n"], t["ok"], t["diverged"] = s["random"], s["n"], s["n_ok"], s["n_diverged"]
     for m in ("mse_x", "mse_z", "max_tilt_deg"):
         t[f"{m} mean [95% t CI]"] = with_interval(s, f"{m}_mean", f"{m}_mean_lo", f"{m}_mean_hi", m)
+    t["mse_z 95/95 upper bound"] = s["mse_z_tol_95_95"].map(fmt)
     t["P(fail) [95% exact]"] = with_interval(s, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
     t["success >= (95%, one-sided)"] = s["success_lower_95"].map(fmt)
     req = ", ".join(f"{k} = {v:g}" for k, v in a.requirements.items() if not k.startswith(("gm_", "pm_")))
@@ -55,7 +56,51 @@ def summary_section(a: Analysis) -> list[str]:
             f"Clopper-Pearson intervals. A zero-failure claim of 99.73% success at 90% confidence needs "
             f"{need} runs without a failure; {claims} of {len(s)} cases make it. A case with no random "
             "input (random = False: no dispersion, no noise) is one experiment: it is run once and its "
-            "values carry no interval.", "", md(t), ""]
+            "values carry no interval. The 95/95 upper bound is the order statistic that covers 95% of "
+            "runs with 95% confidence (Wilks; empty below 59 runs; `<metric>_tol_95_95` in summary.csv).",
+            "", md(t), ""]
+
+
+def failure_section(a: Analysis) -> list[str]:
+    """Which dispersed parameters separate failed runs from passed ones, and the strongest one's
+    failure rate by quintile."""
+    f = a.failure_drivers
+    if f.empty:
+        return []
+    top = f.sort_values("ks_stat", ascending=False).head(12)
+    lines = ["## Failure drivers (two-sample Kolmogorov-Smirnov, failed against passed runs)", "",
+             md(top[[*a.case_cols, "parameter", "ks_stat", "p_value", "n_fail", "n_pass"]]), ""]
+    q = a.quintiles
+    if not q.empty:
+        t = q[["quintile", "n"]].copy()
+        t["P(fail) [95% exact]"] = with_interval(q, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
+        lines += [f"### Failure rate per quintile of `{q['parameter'].iloc[0]}` (the strongest driver)", "",
+                  md(t), ""]
+    return lines
+
+
+def stopping_section(a: Analysis) -> list[str]:
+    """Where each case of a sequential study closed, and why."""
+    if a.stopping.empty:
+        return []
+    return ["## Sequential stopping", "",
+            "Each open case got another batch of replicates until all its targets held at a batch "
+            "boundary (judged on replicates 0..n-1 only), or it reached max_replicates.", "",
+            md(a.stopping), ""]
+
+
+def sensitivity_section(a: Analysis) -> list[str]:
+    """Sobol' indices of each dispersed parameter for each metric, with their bootstrap intervals."""
+    t = a.sensitivity
+    if t.empty:
+        return []
+    t = t.copy()
+    t["S1 [95%]"] = [f"{fmt(v)} +- {fmt(c)}" for v, c in zip(t["S1"], t["S1_conf"])]
+    t["ST [95%]"] = [f"{fmt(v)} +- {fmt(c)}" for v, c in zip(t["ST"], t["ST_conf"])]
+    return ["## Sensitivity (Sobol' indices, SALib; Saltelli design)", "",
+            "S1: the share of a metric's variance that one parameter explains alone; ST: with all its "
+            "interactions. Intervals are SALib's bootstrap 95%.", "",
+            md(t[[*a.case_cols, "metric", "parameter", "S1 [95%]", "ST [95%]"]]), ""]
 
 
 def table1_section(a: Analysis) -> list[str]:
@@ -137,8 +182,9 @@ def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:
              f"{len(a.runs)} runs in {len(s)} cases; {int(s['n_ok'].sum())} ok, {int(s['n_diverged'].sum())} "
              f"diverged, {int(s['n_error'].sum())} errors. Swept: {', '.join(a.case_cols) or 'nothing'}. "
              "Tables are also in this folder as CSV (summary.csv, paired.csv, table1.csv, drivers.csv, "
-             "margins_by_*.csv) and margins.parquet.", ""]
-    for section in (summary_section, table1_section, paired_section, drivers_section, margins_section):
+             "failure_drivers.csv, sensitivity.csv, stopping.csv, margins_by_*.csv) and margins.parquet.", ""]
+    for section in (summary_section, stopping_section, table1_section, paired_section, drivers_section,
+                    failure_section, sensitivity_section, margins_section):
         lines += section(a)
     if figures:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})\n" for p in figures]

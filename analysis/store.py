@@ -9,6 +9,7 @@ from typing import Any
 import pandas as pd
 
 from pipeline.expand.runs import run_ids
+from pipeline.expand import stopping  # a module, not its names: stopping itself uses analysis.stats
 from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.load import load_spec
 from pipeline.store.row import AXES
@@ -18,10 +19,14 @@ from pipeline.store.store import Store
 
 def load(store: str | Path) -> pd.DataFrame:
     """The runs of a store's study, one row per run id in id order: the rows of its frozen spec
-    made by the code version study.toml records (``pd.read_parquet(store/'runs')`` gives every
-    stored row, stale or foreign ones included)."""
+    made by the code version study.toml records, and for a [stopping] study those its decisions
+    rest on (``pd.read_parquet(store/'runs')`` gives every stored row, stale or foreign included)."""
     s = Store(store)
-    return study_rows(s.read_runs(), run_ids(load_spec(s.spec_path)), s.code_version())
+    spec = load_spec(s.spec_path)
+    rows = study_rows(s.read_runs(), run_ids(spec), s.code_version())
+    if spec.stopping:  # only the replicates its decisions rest on
+        rows = rows[rows["run_id"].isin(stopping.run_ids_within(spec, stopping.judged(stopping.case_states(spec, rows))))]
+    return rows.reset_index(drop=True)
 
 
 def study(store: str | Path) -> dict[str, Any]:

@@ -11,9 +11,16 @@ from analysis.store import case_columns, dispersed_columns, load, study
 from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
 from analysis.stats.drivers import drivers
+from analysis.stats.failure_drivers import by_quintile, failure_drivers
+from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired
 from analysis.stats.summary import in_sweep_order, summary
 from analysis.stats.table1 import notes, table1
+from pipeline.expand.runs import cases as cases_of
+from pipeline.expand.stopping import case_states
+from pipeline.sim.params import VECTOR_FIELDS
+from pipeline.spec.load import Spec, load_spec
+from pipeline.store.row import AXES
 
 NUMERIC_SWEEPS = ("kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "weight",
                   "snr_db", "mass_scale")
@@ -36,12 +43,18 @@ class Analysis:
     pm_bands: pd.DataFrame = field(repr=False)
     gm_bands: pd.DataFrame = field(repr=False)
     boundary: pd.DataFrame = field(repr=False)
+    failure_drivers: pd.DataFrame = field(repr=False)
+    quintiles: pd.DataFrame = field(repr=False)  # failure rate per quintile of the strongest driver
+    sensitivity: pd.DataFrame = field(repr=False)
+    stopping: pd.DataFrame = field(repr=False)  # [stopping]: where each case closed, and why
 
     def files(self) -> dict[str, pd.DataFrame]:
         """The tables written to analysis/, by file name."""
         return {"summary.csv": self.summary, "paired.csv": self.paired, "table1.csv": self.table1,
                 "drivers.csv": self.drivers, "margins_by_pm.csv": self.pm_bands,
-                "margins_by_gm.csv": self.gm_bands, "stability_boundary.csv": self.boundary}
+                "margins_by_gm.csv": self.gm_bands, "stability_boundary.csv": self.boundary,
+                "failure_drivers.csv": self.failure_drivers, "failure_by_quintile.csv": self.quintiles,
+                "sensitivity.csv": self.sensitivity, "stopping.csv": self.stopping}
 
 
 def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) -> Analysis:
@@ -58,11 +71,42 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
                                       for m in ("mse_x", "mse_y", "mse_z")], ignore_index=True),
                            doc.get("sweep")) if "controller" in cases else pd.DataFrame()
     t1 = table1(summ)
-    varied = dispersed_columns(doc, runs) + [c for c in cases if c in NUMERIC_SWEEPS]
+    dispersed = dispersed_columns(doc, runs)
+    varied = dispersed + [c for c in cases if c in NUMERIC_SWEEPS]
     grid = {"kp_xy", "kd_xy"} <= set(cases)
+    fail = failure_drivers(runs, cases, dispersed, req)
+    spec = load_spec(Path(store) / "study.toml")
     return Analysis(
         name=doc["study"]["name"], case_cols=cases, requirements=req, runs=runs, summary=summ,
         margins=marg, paired=pairs, table1=t1, table1_notes=notes(t1) if not t1.empty else [],
         drivers=drivers(runs, varied, "controller" if "controller" in cases else None),
         pm_bands=by_band(runs, marg, "pm_deg"), gm_bands=by_band(runs, marg, "gm_db", GM_BANDS),
-        boundary=stability_boundary(runs, marg) if grid else pd.DataFrame())
+        boundary=stability_boundary(runs, marg) if grid else pd.DataFrame(),
+        failure_drivers=fail,
+        quintiles=by_quintile(runs, fail["parameter"].iloc[0], req) if not fail.empty else pd.DataFrame(),
+        sensitivity=sobol_indices(runs, cases, design_columns(spec), spec.replicates, spec.seed)
+        if spec.sensitivity else pd.DataFrame(),
+        stopping=stopping_table(spec, runs) if spec.stopping else pd.DataFrame())
+
+
+def stopping_table(spec: Spec, runs: pd.DataFrame) -> pd.DataFrame:
+    """Per case of a [stopping] study: replicates judged, closed or not and why, the measures."""
+    labels = {c.case_id: c.values for c in cases_of(spec)}
+    rows = []
+    for case_id, s in case_states(spec, runs).items():
+        rows.append({**labels[case_id], "replicates": s.judged, "closed": s.closed, "why": s.why,
+                     "p_fail_halfwidth": s.p_fail_halfwidth,
+                     **{f"{m}_mean_halfwidth": hw for m, hw in s.mean_halfwidths.items()}, "claim": s.claim})
+    return pd.DataFrame(rows)
+
+
+def design_columns(spec: Spec) -> list[str]:
+    """The store column of each dimension of the design: a per-axis vector's three axes; a vector
+    drawn as one number (its axes equal) by its xx column."""
+    out: list[str] = []
+    for d in spec.dispersions:
+        if d.per_axis:
+            out += [f"{d.name}_{a}" for a in AXES]
+        else:
+            out.append(f"{d.name}_xx" if d.name in VECTOR_FIELDS else d.name)
+    return out

@@ -95,6 +95,8 @@ def valid_specs(draw) -> dict:
             used.update(claims(name))
     if "dynamics_hz" not in used:
         doc["simulation"]["dynamics_hz"] = 500
+    if "dispersions" in doc and draw(st.booleans()):
+        doc["study"]["sampler"] = draw(st.sampled_from(["lhs", "sobol"]))
     if draw(st.booleans()):
         doc["traces"] = {"hz": 10, "replicates": 1}
     if draw(st.booleans()):

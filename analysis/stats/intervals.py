@@ -43,6 +43,27 @@ def success_lower_bound(failures: int, n: int, confidence: float = CONFIDENCE) -
     return float(ci.low)
 
 
+def success_upper_bound(failures: int, n: int, confidence: float = CONFIDENCE) -> float:
+    """One-sided exact upper bound on the success probability after ``failures`` in ``n`` runs."""
+    if n == 0:
+        return math.nan
+    ci = stats.binomtest(int(n - failures), int(n), alternative="less").proportion_ci(
+        confidence_level=confidence, method="exact")
+    return float(ci.high)
+
+
+def tolerance_bound(values: np.ndarray, coverage: float = 0.95, confidence: float = 0.95) -> float:
+    """One-sided upper tolerance bound by order statistic (Wilks): the smallest k-th of n values
+    such that P(X_(k) >= the coverage quantile) >= confidence, i.e. binom.cdf(k - 1, n, coverage)
+    >= confidence; NaN when even the largest value does not reach it (n < 59 for 95/95)."""
+    x = np.sort(np.asarray(values, dtype=float)[np.isfinite(values)])
+    n = len(x)
+    if n == 0:
+        return math.nan
+    k = int(stats.binom.ppf(confidence, n, coverage)) + 1  # smallest k with cdf(k - 1) >= confidence
+    return float(x[k - 1]) if k <= n else math.nan
+
+
 def zero_failure_runs(reliability: float, confidence: float) -> int:
     """Runs with no failure needed to claim ``reliability`` at ``confidence`` (success-run theorem)."""
     return math.ceil(math.log(1.0 - confidence) / math.log(reliability))

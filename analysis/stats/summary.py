@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.stats.intervals import (mean_interval, proportion_interval, success_lower_bound,
-                                      zero_failure_runs)
+                                      tolerance_bound, zero_failure_runs)
 
 METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg")
 CLAIMS = ((0.9973, 0.90),)  # (reliability, confidence) of the zero-failure claim reported
@@ -25,16 +25,17 @@ def fails_requirements(runs: pd.DataFrame, requirements: dict[str, float]) -> pd
 
 
 def metric_stats(values: pd.Series) -> dict[str, float]:
-    """Mean with its 95% t interval, std, median, p95, p99 and max of one metric."""
+    """Mean with its 95% t interval, std, median, p95, p99, max, and the one-sided 95/95 upper
+    tolerance bound (order statistic; empty below 59 values) of one metric."""
     x = values.to_numpy(dtype=float)
     x = x[np.isfinite(x)]
     mean, lo, hi = mean_interval(x)
     if len(x) == 0:
         return dict(mean=mean, mean_lo=lo, mean_hi=hi, std=np.nan, median=np.nan, p95=np.nan,
-                    p99=np.nan, max=np.nan)
+                    p99=np.nan, max=np.nan, tol_95_95=np.nan)
     return dict(mean=mean, mean_lo=lo, mean_hi=hi, std=float(np.std(x, ddof=1)) if len(x) > 1 else np.nan,
                 median=float(np.median(x)), p95=float(np.percentile(x, 95)),
-                p99=float(np.percentile(x, 99)), max=float(np.max(x)))
+                p99=float(np.percentile(x, 99)), max=float(np.max(x)), tol_95_95=tolerance_bound(x))
 
 
 def is_random(runs: pd.DataFrame) -> bool:
@@ -66,7 +67,7 @@ def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str
         row[f"runs_for_{tag}"] = need
         row[f"claim_{tag}"] = bool(random and n_fail == 0 and n >= need)
     if not random:
-        row.update({k: np.nan for k in row if k.endswith(("_lo", "_hi")) or k == "success_lower_95"})
+        row.update({k: np.nan for k in row if k.endswith(("_lo", "_hi", "_tol_95_95")) or k == "success_lower_95"})
     return row
 
 

@@ -7,7 +7,9 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.commands import Print
+from pipeline.expand.design import design_warnings
 from pipeline.expand.runs import cases, estimated_seconds
+from pipeline.spec.load import Spec
 from pipeline.spec.load import load_spec
 
 
@@ -31,5 +33,23 @@ def expand_study(spec_path: str | Path, jobs: int = 2, say: Print = print) -> pd
         say(f"{len(fixed)} of {len(found)} cases have no random input (no dispersion, no noise): each is "
             f"one experiment, run once, which saves {saved} of {len(found) * spec.replicates} runs")
     say(f"dispersions: {dispersed}")
+    for line in design_lines(spec):
+        say(line)
     say(f"estimated compute: {seconds:.1f} s on one core, {seconds / jobs:.1f} s on {jobs} workers")
     return table
+
+
+def design_lines(spec: Spec) -> list[str]:
+    """How the runs are chosen, and what the user should know about it."""
+    lines = []
+    if spec.sampler != "random":
+        lines.append(f"sampler: {spec.sampler} (replicate r of every case takes point r of one scrambled design)")
+    for c in spec.correlations:
+        lines.append(f"correlation: {c.a} ~ {c.b}, rho = {c.rho:g} (Gaussian copula)")
+    if spec.stopping:
+        st = spec.stopping
+        lines.append(f"stopping: batches of {st.batch} up to {st.max_replicates} replicates per case; the run "
+                     "count above is the most it can take")
+    if spec.sensitivity:
+        lines.append(f"sensitivity: Saltelli design, n = {spec.sensitivity.n}: {spec.replicates} runs per case")
+    return lines + design_warnings(spec)

@@ -9,7 +9,9 @@ import pandas as pd
 
 from pipeline.commands import Print
 from pipeline.execute.runner import execute
+from pipeline.expand.design import design_warnings
 from pipeline.expand.runs import case_label, cases, estimated_seconds, expand, run_ids
+from pipeline.expand.stopping import STATE_COLUMNS, case_states, judged, limits, run_ids_within
 from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
 from pipeline.store.inventory import Inventory, study_rows, take_inventory
 from pipeline.store.store import Store
@@ -91,6 +93,8 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
     Runs are expanded as the workers take them, so memory does not grow with the study.
     """
     spec = load_spec(spec_path)
+    for line in design_warnings(spec):
+        say(line)
     store = Store(store_dir or default_store(spec))
     with store.locked():
         change = spec_change(store, spec)
@@ -108,18 +112,46 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
         stored = store.scan()
         for path, why in stored.corrupt:
             say(f"corrupt chunk {path.name} ({why}): moved to {store.quarantine(path).name}; its runs are redone")
-        inventory = take_inventory(stored, expected, CODE_VERSION)
-        todo = inventory.missing
         where = f"the dask cluster at {scheduler}" if backend == "dask" else f"{jobs} worker(s)"
-        say(f"{spec.name}: {len(expected)} runs, {len(inventory.done)} already stored, running {len(todo)} on {where}")
-        if todo:
-            missing = (r for r in expand(spec) if r.run_id in todo)
-            execute(missing, len(todo), estimated_seconds(spec) / len(expected), store, spec.trace_hz, jobs,
-                    backend, scheduler, quiet)
+        run_seconds = estimated_seconds(spec) / len(expected)
+
+        def run(todo: set[str], limits: dict[str, int] | None = None) -> None:
+            missing = (r for r in expand(spec, limits) if r.run_id in todo)
+            execute(missing, len(todo), run_seconds, store, spec.trace_hz, jobs, backend, scheduler, quiet)
+
+        if spec.stopping:
+            rounds(spec, store, expected, run, where, say)
+        else:
+            inventory = take_inventory(stored, expected, CODE_VERSION)
+            say(f"{spec.name}: {len(expected)} runs, {len(inventory.done)} already stored, running "
+                f"{len(inventory.missing)} on {where}")
+            if inventory.missing:
+                run(inventory.missing)
     with pd.option_context("display.width", 160, "display.max_columns", 20,
                            "display.float_format", "{:.4g}".format):
-        rows = study_rows(store.read_runs(["run_id", "code_version", "case_id", "status", "mse_x", "mse_y",
-                                           "mse_z"]), expected, CODE_VERSION)
-        say(summary_table(spec, rows).to_string())
+        say(summary_table(spec, study_table(spec, store, expected)).to_string())
     say(f"store: {store.root}")
     return store
+
+
+def study_table(spec: Spec, store: Store, expected: set[str]) -> pd.DataFrame:
+    """The study's rows of this code version (for [stopping], those its decisions rest on)."""
+    rows = study_rows(store.read_runs(STATE_COLUMNS), expected, CODE_VERSION)
+    if spec.stopping:
+        rows = rows[rows["run_id"].isin(run_ids_within(spec, judged(case_states(spec, rows))))]
+    return rows
+
+
+def rounds(spec: Spec, store: Store, expected: set[str], run, where: str, say: Print) -> None:
+    """[stopping]: add a batch of replicates to every open case until every case has closed."""
+    while True:
+        rows = study_rows(store.read_runs(STATE_COLUMNS), expected, CODE_VERSION)
+        states = case_states(spec, rows)
+        todo = run_ids_within(spec, limits(states)) - set(rows["run_id"])
+        n_open = sum(not s.closed for s in states.values())
+        if not todo:
+            say(f"{spec.name}: all {len(states)} cases closed, {len(rows)} runs stored")
+            return
+        say(f"{spec.name}: {len(states) - n_open} of {len(states)} cases closed, {len(rows)} runs stored; "
+            f"running {len(todo)} on {where}")
+        run(todo, limits(states))

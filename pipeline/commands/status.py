@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from pathlib import Path
 
 from pipeline.commands import Print
-from pipeline.expand.runs import run_ids
-from pipeline.spec.load import SpecError, load_spec
-from pipeline.store.inventory import take_inventory
+from pipeline.expand.runs import case_label, cases, run_ids
+from pipeline.expand.stopping import STATE_COLUMNS, case_states, limits, run_ids_within
+from pipeline.spec.load import Spec, SpecError, load_spec
+from pipeline.store.inventory import study_rows, take_inventory
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
 
@@ -22,13 +25,19 @@ def open_store(store_dir: str | Path) -> Store:
 
 def store_status(store_dir: str | Path, say: Print = print) -> dict[str, int]:
     """Print and return the counts of the store's runs by state: rows of the frozen spec made by
-    the code version study.toml records (the rows `analyze` reads)."""
+    the code version study.toml records (the rows `analyze` reads). For a [stopping] study,
+    expected counts the runs decided so far (every case up to its next judgement)."""
     store = open_store(store_dir)
     spec = load_spec(store.spec_path)
     version = store.code_version()
     stored = store.scan()
     inv = take_inventory(stored, run_ids(spec), version)
-    counts = {"expected": len(inv.expected), "done": len(inv.done), "missing": len(inv.missing),
+    missing = len(inv.missing)
+    if spec.stopping:
+        rows = study_rows(store.read_runs(STATE_COLUMNS), inv.expected, version)
+        planned = run_ids_within(spec, limits(case_states(spec, rows)))
+        inv, missing = replace(inv, expected=planned | inv.done), len(planned - inv.done)
+    counts = {"expected": len(inv.expected), "done": len(inv.done), "missing": missing,
               **{s: inv.statuses.get(s, 0) for s in ("ok", "diverged", "error")},
               "stale": inv.stale, "foreign": inv.foreign, "corrupt_files": len(stored.corrupt)}
     say(f"store {store.root} ({spec.name}, code version {version}): "
@@ -43,4 +52,23 @@ def store_status(store_dir: str | Path, say: Print = print) -> dict[str, int]:
         say(f"{inv.foreign} rows are no run of the frozen spec: not counted, not analyzed")
     for path, why in stored.corrupt:
         say(f"corrupt chunk {path.name}: {why}; `pipeline run` will set it aside and redo its runs")
+    if spec.stopping:
+        for line in stopping_lines(spec, store, version):
+            say(line)
     return counts
+
+
+def stopping_lines(spec: Spec, store: Store, version: str) -> list[str]:
+    """A line per case of a [stopping] study: open or closed, replicates judged, half-widths."""
+    rows = study_rows(store.read_runs(STATE_COLUMNS), run_ids(spec), version)
+    labels = {c.case_id: case_label(c.values) for c in cases(spec)}
+    lines = []
+    for case_id, s in case_states(spec, rows).items():
+        means = ", ".join(f"{m} half-width {hw:.3g}" for m, hw in s.mean_halfwidths.items())
+        measures = "; ".join(x for x in (
+            f"P(fail) half-width {s.p_fail_halfwidth:.3g}" if math.isfinite(s.p_fail_halfwidth) else "",
+            means, f"claim {s.claim}" if s.claim else "") if x)
+        state = f"closed ({s.why})" if s.closed else f"open, next judged at {s.next_limit}"
+        lines.append(f"  {labels[case_id]}: {state}; {s.judged} replicates judged"
+                     + (f"; {measures}" if measures else ""))
+    return lines

@@ -19,7 +19,8 @@ import numpy as np
 
 from pipeline.expand.run import Run
 from pipeline.sim.params import ParamError, RunParams
-from pipeline.spec.dispersions import as_parameters, draw, first_draws
+from pipeline.expand.design import first_draws, later_draw
+from pipeline.spec.dispersions import as_parameters
 from pipeline.spec.load import Spec, case_params
 
 DRAW_TRIES = 100  # joint draws tried per replicate before a run is recorded as an error
@@ -49,14 +50,14 @@ def replicate_seed(study_seed: int, replicate: int) -> int:
     return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
-def resolve(case: Case, seed: int, first: dict[str, np.ndarray], spec: Spec) -> tuple[RunParams | None, str]:
+def resolve(case: Case, seed: int, first: np.ndarray, spec: Spec) -> tuple[RunParams | None, str]:
     """Run parameters of one (case, replicate): the first joint draw that gives a valid vehicle
-    (``first`` is the replicate's first draw; later tries are drawn only when it is refused)."""
+    (``first`` is the replicate's design draw; later tries come from its streams, only if needed)."""
     if not spec.dispersions:
         return case.params.replace(seed=seed), ""
     last = ""
     for t in range(DRAW_TRIES):
-        values = first if t == 0 else draw(spec.dispersions, seed, t)
+        values = first if t == 0 else later_draw(spec, seed, t)
         try:
             return case.params.replace(**as_parameters(values, spec.dispersions), seed=seed), ""
         except ParamError as err:
@@ -70,18 +71,24 @@ def cases(spec: Spec) -> list[Case]:
     for values in spec.case_values():
         params = RunParams(**case_params(spec.fixed, values))
         random = bool(spec.dispersions) or not params.noise_free
-        case_id = digest(params.identity(seed=False) | {"_dispersions": repr(spec.dispersions)}, 12)
+        design = {"_dispersions": repr(spec.dispersions)}
+        if spec.sampler != "random" or spec.correlations or spec.sensitivity:  # absent: ids as before
+            design |= {"_sampler": spec.sampler, "_correlations": repr(spec.correlations),
+                       "_sensitivity": repr(spec.sensitivity)}
+        case_id = digest(params.identity(seed=False) | design, 12)
         out.append(Case(case_id, values, params, random, spec.replicates if random else 1))
     return out
 
 
-def expand(spec: Spec) -> Iterator[Run]:
-    """Every run of the study, case by case, replicate by replicate, made as it is asked for."""
+def expand(spec: Spec, limits: dict[str, int] | None = None) -> Iterator[Run]:
+    """Every run of the study, case by case, replicate by replicate, made as it is asked for;
+    ``limits`` (case id -> replicates) keeps only the first replicates of each case."""
     seeds = [replicate_seed(spec.seed, r) for r in range(spec.replicates)]
-    first = first_draws(spec.dispersions, seeds)
+    first = first_draws(spec, seeds)
     for case in cases(spec):
-        for r in range(case.replicates):
-            params, problem = resolve(case, seeds[r], {k: v[r] for k, v in first.items()}, spec)
+        n = case.replicates if limits is None else min(case.replicates, limits.get(case.case_id, 0))
+        for r in range(n):
+            params, problem = resolve(case, seeds[r], first[r], spec)
             identity = (params.identity() if params
                         else {"case": case.case_id, "seed": seeds[r], "problem": problem})
             yield Run(digest(identity, 16), case.case_id, case.values, r, params, problem,

@@ -1,7 +1,8 @@
 """Per-run random draws of parameters: uniform, normal and truly truncated normal (scipy.stats).
 
-Every draw is a uniform from the parameter's own stream of the replicate's
-seed, mapped through the distribution's inverse CDF.
+Every draw maps a uniform through the distribution's inverse CDF; where the
+uniforms come from (each parameter's own stream of the replicate's seed, or a
+design) is ``pipeline/expand/design.py``'s business.
 """
 
 from __future__ import annotations
@@ -61,18 +62,13 @@ class Dispersion:
         return self.frozen.ppf(u)
 
 
-def first_draws(dispersions: tuple[Dispersion, ...], seeds: list[int]) -> dict[str, np.ndarray]:
-    """The first joint draw of every replicate (replicates x width per dispersion), the inverse
-    CDFs applied once to all replicates."""
-    return {d.name: d.values(np.array([d.uniforms(seed, 1)[0] for seed in seeds])) for d in dispersions}
-
-
-def draw(dispersions: tuple[Dispersion, ...], run_seed: int, t: int) -> dict[str, np.ndarray]:
-    """Try t (0 first) of the joint draw of one replicate."""
-    return {d.name: d.values(d.uniforms(run_seed, t + 1)[t]) for d in dispersions}
-
-
-def as_parameters(draws: dict[str, np.ndarray], dispersions: tuple[Dispersion, ...]) -> dict[str, object]:
-    """A joint draw as run parameters: floats, or 3-tuples for per-axis vectors."""
-    return {d.name: tuple(float(v) for v in draws[d.name]) if d.per_axis else float(draws[d.name][0])
-            for d in dispersions}
+def as_parameters(values: np.ndarray, dispersions: tuple[Dispersion, ...]) -> dict[str, object]:
+    """One joint draw (its columns in dispersion order) as run parameters: floats, or 3-tuples
+    for per-axis vectors."""
+    out: dict[str, object] = {}
+    i = 0
+    for d in dispersions:
+        part = values[i:i + d.width]
+        out[d.name] = tuple(float(v) for v in part) if d.per_axis else float(part[0])
+        i += d.width
+    return out

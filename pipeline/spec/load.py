@@ -18,16 +18,19 @@ from typing import Any
 from pipeline.errors import SpecError
 from pipeline.sim.codes import METRIC_NAMES
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, ParamError, RunParams, parameter_fields
+from pipeline.spec.designs import (CLAIM_KEYS, DESIGN_TABLES, Correlation, Sensitivity, Stopping, check_one_design,
+                                   columns, parse_correlations, parse_sampler, parse_sensitivity, parse_stopping)
 from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 
 PARAMS = parameter_fields()
 PARAM_TABLES = sorted({f.metadata["table"] for f in PARAMS.values()})
 KIND_ALIASES = {"controller": "controller", "trajectory": "trajectory"}  # [table] kind = ...
 SNR_DB = "snr_db"  # sets sensor_snr_db and thruster_snr_db
-STUDY_KEYS = {"name", "description", "seed", "replicates"}
+STUDY_KEYS = {"name", "description", "seed", "replicates", "sampler"}
 TRACE_KEYS = {"hz", "replicates"}
 PROVENANCE = "provenance"  # what a store records of the code (study.toml); ignored in a spec
-TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", PROVENANCE, *PARAM_TABLES]
+TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", "correlation", *DESIGN_TABLES,
+              PROVENANCE, *PARAM_TABLES]
 METRICS = [m for m in METRIC_NAMES if m != "status_code"]
 MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
 DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, **MARGIN_REQUIREMENTS}
@@ -49,6 +52,10 @@ class Spec:
     requirements: dict[str, float]
     trace_hz: int
     trace_replicates: int
+    sampler: str = "random"  # how replicate r's dispersion draw is made (designs.SAMPLERS)
+    correlations: tuple[Correlation, ...] = ()
+    stopping: Stopping | None = None  # then replicates = max_replicates, and each case stops early
+    sensitivity: Sensitivity | None = None  # then replicates = n (d + 2), the Saltelli design's rows
 
     def case_values(self) -> list[dict[str, Any]]:
         """Every combination of the sweep (full factorial), in the spec's order."""
@@ -343,8 +350,16 @@ def load_spec(path: str | Path) -> Spec:
     resolve_snr(fixed)
     parsed = tuple(parse_dispersion(path, n, t) for n, t in dispersions.items())
     trace_hz, trace_reps = parse_traces(path, doc)
+    check_one_design(path, doc, doc["study"])
+    stopping = parse_stopping(path, doc, METRICS)
+    sensitivity = parse_sensitivity(path, doc, parsed)
+    if stopping:
+        replicates = stopping.max_replicates
+    elif sensitivity:
+        replicates = sensitivity.n * (len(columns(parsed)) + 2)
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
-                parse_requirements(path, doc), trace_hz, trace_reps)
+                parse_requirements(path, doc), trace_hz, trace_reps, parse_sampler(path, doc["study"]),
+                parse_correlations(path, doc, parsed), stopping, sensitivity)
     check_cases(path, spec)
     return spec
 
@@ -353,7 +368,9 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
     """The spec with every default filled in (but for what is swept or dispersed): what
     study.toml freezes at the first run, itself a valid spec."""
     doc: dict[str, Any] = {"study": {"name": spec.name, "description": spec.description,
-                                     "seed": spec.seed, "replicates": spec.replicates}}
+                                     "seed": spec.seed, "sampler": spec.sampler}}
+    if not (spec.stopping or spec.sensitivity):
+        doc["study"]["replicates"] = spec.replicates
     varied = set().union(*(claims(n) for n in [*spec.sweep, *(d.name for d in spec.dispersions)]))
     for name, f in PARAMS.items():
         value = spec.fixed.get(name, f.default)
@@ -367,6 +384,16 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
     if spec.dispersions:
         doc["dispersions"] = {d.name: {"dist": d.dist, **dict(d.args), "per_axis": d.per_axis}
                               for d in spec.dispersions}
+    if spec.correlations:
+        doc["correlation"] = [{"params": [c.a, c.b], "rho": c.rho} for c in spec.correlations]
+    if spec.stopping:
+        st = spec.stopping
+        doc["stopping"] = {"batch": st.batch, "max_replicates": st.max_replicates,
+                           **({"p_fail_halfwidth": st.p_fail_halfwidth} if st.p_fail_halfwidth else {}),
+                           **({"mean_halfwidth": dict(st.mean_halfwidth)} if st.mean_halfwidth else {}),
+                           **({"claim": dict(zip(CLAIM_KEYS, st.claim))} if st.claim else {})}
+    if spec.sensitivity:
+        doc["sensitivity"] = {"method": spec.sensitivity.method, "n": spec.sensitivity.n}
     doc["requirements"] = dict(spec.requirements)
     doc["traces"] = {"hz": spec.trace_hz, "replicates": spec.trace_replicates}
     return doc

@@ -1,0 +1,56 @@
+"""Failure drivers: does a dispersed parameter differ between the runs that failed and those that passed?
+
+Per case and dispersed parameter, a two-sample Kolmogorov-Smirnov test
+(``scipy.stats.ks_2samp``) between the parameter's values in failed and in
+passed runs; and, for a parameter, the failure rate per quintile of its values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from analysis.stats.intervals import proportion_interval
+from analysis.stats.summary import fails_requirements
+
+
+def failure_drivers(runs: pd.DataFrame, case_cols: list[str], parameters: list[str],
+                    requirements: dict[str, float]) -> pd.DataFrame:
+    """Per case and parameter: ks_stat, p_value, n_fail, n_pass (cases with both kinds of run),
+    the strongest driver first within each case."""
+    runs = runs.assign(_failed=fails_requirements(runs, requirements).to_numpy())
+    groups = runs.groupby(case_cols, sort=False, dropna=False) if case_cols else [((), runs)]
+    rows = []
+    for key, g in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        failed, passed = g[g["_failed"]], g[~g["_failed"]]
+        if failed.empty or passed.empty:
+            continue
+        for p in parameters:
+            a, b = failed[p].dropna().to_numpy(float), passed[p].dropna().to_numpy(float)
+            if len(a) == 0 or len(b) == 0 or np.ptp(np.r_[a, b]) == 0:
+                continue
+            test = stats.ks_2samp(a, b)
+            rows.append({**dict(zip(case_cols, key)), "parameter": p, "ks_stat": float(test.statistic),
+                         "p_value": float(test.pvalue), "n_fail": len(a), "n_pass": len(b)})
+    out = pd.DataFrame(rows)
+    if out.empty:
+        return out
+    order = case_cols + ["ks_stat"]
+    return out.sort_values(order, ascending=[True] * len(case_cols) + [False], kind="stable").reset_index(drop=True)
+
+
+def by_quintile(runs: pd.DataFrame, parameter: str, requirements: dict[str, float]) -> pd.DataFrame:
+    """The failure rate (exact 95% interval) per quintile of a parameter's values."""
+    x = runs[parameter].to_numpy(float)
+    ok = np.isfinite(x)
+    failed = fails_requirements(runs, requirements).to_numpy()[ok]
+    band = pd.qcut(x[ok], 5, duplicates="drop")
+    rows = []
+    for interval in band.categories:
+        inside = np.asarray(band == interval)
+        p, lo, hi = proportion_interval(int(failed[inside].sum()), int(inside.sum()))
+        rows.append({"parameter": parameter, "quintile": str(interval), "n": int(inside.sum()),
+                     "p_fail": p, "p_fail_lo": lo, "p_fail_hi": hi})
+    return pd.DataFrame(rows)

@@ -1,0 +1,104 @@
+"""Sequential stopping: how many replicates each case of a ``[stopping]`` study gets.
+
+Every open case gets ``batch`` more replicates per round. At each batch
+boundary n, once replicates 0..n-1 of a case are all stored, its targets are
+judged on exactly those rows (never on which runs finished first): the 95%
+Clopper-Pearson half-width of P(fail), the 95% t half-width of each metric's
+mean, and a reliability claim shown or refuted at its confidence. A case
+closes at the first boundary where all hold, or at ``max_replicates``. The
+decision is a function of the stored rows alone, so ``--jobs``, order and
+interruptions give the same replicates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+from analysis.stats.intervals import (mean_interval, proportion_interval, success_lower_bound,
+                                      success_upper_bound)
+from analysis.stats.summary import fails_requirements
+from pipeline.expand.runs import cases, expand
+from pipeline.spec.load import Spec
+
+
+@dataclass(frozen=True)
+class CaseState:
+    """Where a case stands: replicates judged, whether it is closed and why, its half-widths."""
+
+    case_id: str
+    judged: int  # the last boundary judged (replicates 0..judged-1)
+    closed: bool
+    why: str  # "targets met", "max_replicates", "no random input", "" while open
+    next_limit: int  # replicates it needs stored before its next judgement (= judged when closed)
+    p_fail_halfwidth: float = math.nan
+    mean_halfwidths: dict[str, float] = field(default_factory=dict)
+    claim: str = ""  # "shown", "refuted" or "open"
+
+
+def judge(rows: pd.DataFrame, spec: Spec) -> tuple[bool, float, dict[str, float], str]:
+    """Whether every target holds on these rows (one case's replicates 0..n-1), and the measures."""
+    st = spec.stopping
+    n = len(rows)
+    fails = int(fails_requirements(rows, spec.requirements).sum())
+    _, lo, hi = proportion_interval(fails, n)
+    p_half = (hi - lo) / 2
+    ok = rows[rows["status"] == "ok"]
+    halves = {}
+    for metric, _ in st.mean_halfwidth:
+        mean, mlo, mhi = mean_interval(ok[metric].to_numpy(float))
+        halves[metric] = (mhi - mlo) / 2 if math.isfinite(mlo) else math.inf
+    met = all(halves[m] <= target for m, target in st.mean_halfwidth)
+    if st.p_fail_halfwidth is not None:
+        met &= p_half <= st.p_fail_halfwidth
+    claim = ""
+    if st.claim:
+        reliability, confidence = st.claim
+        claim = ("shown" if success_lower_bound(fails, n, confidence) >= reliability else
+                 "refuted" if success_upper_bound(fails, n, confidence) < reliability else "open")
+        met &= claim != "open"
+    return met, p_half, halves, claim
+
+
+def case_states(spec: Spec, rows: pd.DataFrame) -> dict[str, CaseState]:
+    """The state of every case of a [stopping] spec, from its stored rows (case_id, replicate,
+    status and the metrics; one row per run)."""
+    st = spec.stopping
+    by_case = {k: g.set_index("replicate").sort_index() for k, g in rows.groupby("case_id")}
+    out = {}
+    for case in cases(spec):
+        if not case.random:
+            out[case.case_id] = CaseState(case.case_id, 1, True, "no random input", 1)
+            continue
+        stored = by_case.get(case.case_id)
+        have = set() if stored is None else set(stored.index)
+        state = CaseState(case.case_id, 0, False, "", min(st.batch, st.max_replicates))
+        while not state.closed and set(range(state.next_limit)) <= have:
+            b = state.next_limit
+            met, p_half, halves, claim = judge(stored.loc[range(b)].reset_index(), spec)
+            closed = met or b >= st.max_replicates
+            state = CaseState(case.case_id, b, closed, "targets met" if met else "max_replicates" if closed else "",
+                              b if closed else min(b + st.batch, st.max_replicates), p_half, halves, claim)
+        out[case.case_id] = state
+    return out
+
+
+def limits(states: dict[str, CaseState]) -> dict[str, int]:
+    """Replicates per case that the next round must have stored."""
+    return {k: s.next_limit for k, s in states.items()}
+
+
+def judged(states: dict[str, CaseState]) -> dict[str, int]:
+    """Replicates per case that the decisions so far rest on (what the analysis reads)."""
+    return {k: s.judged for k, s in states.items()}
+
+
+STATE_COLUMNS = ["run_id", "code_version", "case_id", "replicate", "status", "mse_x", "mse_y", "mse_z",
+                 "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m", "final_err_m"]
+
+
+def run_ids_within(spec: Spec, per_case: dict[str, int]) -> set[str]:
+    """The ids of each case's first replicates (``per_case``: case id -> how many)."""
+    return {r.run_id for r in expand(spec, per_case)}

@@ -1,0 +1,215 @@
+"""The tables that choose how a case's runs are drawn (STUDIES.md, "Beyond crude Monte Carlo").
+
+``[study] sampler`` (random, lhs, sobol), ``[[correlation]]`` (a Gaussian
+copula between dispersed parameters), and at most one design table that decides
+how many runs each case gets: ``[stopping]`` (sequential) or ``[sensitivity]``
+(a Saltelli design). They change which runs exist, never how a run is flown.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.errors import SpecError
+from pipeline.spec.dispersions import Dispersion
+
+SAMPLERS = ("random", "lhs", "sobol")
+DESIGN_TABLES = ("stopping", "sensitivity")
+STOPPING_KEYS = ("batch", "max_replicates", "p_fail_halfwidth", "mean_halfwidth", "claim")
+CLAIM_KEYS = ("reliability", "confidence")
+SENSITIVITY_KEYS = ("method", "n")
+SENSITIVITY_METHODS = ("sobol",)
+
+
+@dataclass(frozen=True)
+class Correlation:
+    """The correlation rho of the normal scores of two dispersed parameters (Gaussian copula)."""
+
+    a: str
+    b: str
+    rho: float
+
+
+@dataclass(frozen=True)
+class Stopping:
+    """Sequential stopping: add ``batch`` replicates to every open case until its targets hold."""
+
+    batch: int
+    max_replicates: int
+    p_fail_halfwidth: float | None
+    mean_halfwidth: tuple[tuple[str, float], ...]  # (metric, 95% t half-width of its mean)
+    claim: tuple[float, float] | None  # (reliability, confidence): close once shown or refuted
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """Variance-based sensitivity over the dispersions: a Saltelli design of n (d + 2) runs per case."""
+
+    method: str
+    n: int
+
+
+def whole(path: Path, key: str, v: Any, low: int = 1) -> int:
+    """A whole number >= low, or a SpecError naming the key."""
+    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+        raise SpecError(path, key, f"must be a whole number >= {low}, got {v!r}")
+    return v
+
+
+def fraction(path: Path, key: str, v: Any, high: float = 1.0) -> float:
+    """A number in (0, high), or a SpecError naming the key."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < high:
+        raise SpecError(path, key, f"must be a number in (0, {high:g}), got {v!r}")
+    return float(v)
+
+
+def table_of(path: Path, doc: dict[str, Any], name: str, allowed: tuple[str, ...]) -> dict[str, Any] | None:
+    """The table ``name`` of the spec (None when absent), its keys checked."""
+    from pipeline.spec.load import suggest
+
+    t = doc.get(name)
+    if t is None:
+        return None
+    if not isinstance(t, dict):
+        raise SpecError(path, name, "must be a table")
+    for k in t:
+        if k not in allowed:
+            raise SpecError(path, f"{name}.{k}", "unknown key" + suggest(k, list(allowed)))
+    return t
+
+
+def parse_sampler(path: Path, study: dict[str, Any]) -> str:
+    """[study] sampler: random (default), lhs or sobol."""
+    sampler = study.get("sampler", "random")
+    if sampler not in SAMPLERS:
+        raise SpecError(path, "study.sampler", f"must be one of {', '.join(SAMPLERS)}, got {sampler!r}")
+    return sampler
+
+
+def parse_correlations(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...]
+                       ) -> tuple[Correlation, ...]:
+    """[[correlation]]: pairs of dispersed parameters and their rho; the matrix must be positive definite."""
+    entries = doc.get("correlation", [])
+    if not isinstance(entries, list):
+        raise SpecError(path, "correlation", "must be an array of tables: [[correlation]]")
+    dispersed = {d.name for d in dispersions}
+    out: list[Correlation] = []
+    for i, e in enumerate(entries):
+        key = f"correlation[{i}]"
+        if not isinstance(e, dict):
+            raise SpecError(path, key, "must be a table with params and rho")
+        for k in e:
+            if k not in ("params", "rho"):
+                raise SpecError(path, f"{key}.{k}", "unknown key; allowed: params, rho")
+        params = e.get("params")
+        if not (isinstance(params, list) and len(params) == 2 and all(isinstance(p, str) for p in params)
+                and params[0] != params[1]):
+            raise SpecError(path, f"{key}.params", f"must be two different parameter names, got {params!r}")
+        for p in params:
+            if p not in dispersed:
+                raise SpecError(path, f"{key}.params", f"{p!r} is not dispersed; a correlation joins two "
+                                                       f"[dispersions] ({', '.join(sorted(dispersed)) or 'none'})")
+        rho = e.get("rho")
+        if isinstance(rho, bool) or not isinstance(rho, (int, float)) or not -1 < rho < 1:
+            raise SpecError(path, f"{key}.rho", f"must be a number in (-1, 1), got {rho!r}")
+        if any({c.a, c.b} == set(params) for c in out):
+            raise SpecError(path, f"{key}.params", f"{params} are correlated twice")
+        out.append(Correlation(params[0], params[1], float(rho)))
+    if out:
+        try:
+            np.linalg.cholesky(correlation_matrix(dispersions, tuple(out)))
+        except np.linalg.LinAlgError:
+            pairs = ", ".join(f"({c.a}, {c.b}) = {c.rho:g}" for c in out)
+            raise SpecError(path, "correlation", f"the correlations {pairs} give a matrix that is not "
+                                                 "positive definite; no joint distribution has them") from None
+    return tuple(out)
+
+
+def columns(dispersions: tuple[Dispersion, ...]) -> list[tuple[str, int]]:
+    """(dispersion name, axis) of every column of a joint draw: per-axis vectors take three."""
+    return [(d.name, i) for d in dispersions for i in range(d.width)]
+
+
+def correlation_matrix(dispersions: tuple[Dispersion, ...], correlations: tuple[Correlation, ...]) -> np.ndarray:
+    """The normal scores' correlation over the draw's columns. Two scalars: rho. Two per-axis
+    vectors: rho between matching axes. A per-axis vector and a scalar: rho between each axis and
+    the scalar, and rho^2 between the axes (one common factor, as one physical cause would give)."""
+    cols = columns(dispersions)
+    width = {d.name: d.width for d in dispersions}
+    C = np.eye(len(cols))
+    for c in correlations:
+        vector = [n for n in (c.a, c.b) if width[n] == 3]
+        for i, (na, ia) in enumerate(cols):
+            for j, (nb, ib) in enumerate(cols):
+                if (na, nb) in ((c.a, c.b), (c.b, c.a)) and (len(vector) != 2 or ia == ib):
+                    C[i, j] = c.rho
+                elif len(vector) == 1 and na == nb == vector[0] and ia != ib:
+                    C[i, j] = c.rho ** 2
+    return C
+
+
+def parse_stopping(path: Path, doc: dict[str, Any], metrics: list[str]) -> Stopping | None:
+    """[stopping]: batch, max_replicates and at least one target."""
+    t = table_of(path, doc, "stopping", STOPPING_KEYS)
+    if t is None:
+        return None
+    batch = whole(path, "stopping.batch", t.get("batch"))
+    top = whole(path, "stopping.max_replicates", t.get("max_replicates"))
+    if top < batch:
+        raise SpecError(path, "stopping.max_replicates", f"must be at least batch = {batch}, got {top}")
+    p_half = t.get("p_fail_halfwidth")
+    p_half = None if p_half is None else fraction(path, "stopping.p_fail_halfwidth", p_half, 0.5)
+    means = t.get("mean_halfwidth", {})
+    if not isinstance(means, dict):
+        raise SpecError(path, "stopping.mean_halfwidth", "must be a table such as { mse_z = 0.001 }")
+    mean_half = []
+    for m, hw in means.items():
+        from pipeline.spec.load import suggest
+
+        if m not in metrics:
+            raise SpecError(path, f"stopping.mean_halfwidth.{m}", "unknown metric" + suggest(m, metrics))
+        if isinstance(hw, bool) or not isinstance(hw, (int, float)) or not (math.isfinite(hw) and hw > 0):
+            raise SpecError(path, f"stopping.mean_halfwidth.{m}", f"must be a number > 0, got {hw!r}")
+        mean_half.append((m, float(hw)))
+    claim = t.get("claim")
+    if claim is not None:
+        if not isinstance(claim, dict) or set(claim) != set(CLAIM_KEYS):
+            raise SpecError(path, "stopping.claim", "must be { reliability = R, confidence = C }")
+        claim = (fraction(path, "stopping.claim.reliability", claim["reliability"]),
+                 fraction(path, "stopping.claim.confidence", claim["confidence"]))
+    if p_half is None and not mean_half and claim is None:
+        raise SpecError(path, "stopping", "needs a target: p_fail_halfwidth, mean_halfwidth or claim")
+    return Stopping(batch, top, p_half, tuple(mean_half), claim)
+
+
+def parse_sensitivity(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...]) -> Sensitivity | None:
+    """[sensitivity]: method = "sobol" and n base samples, over at least one dispersion."""
+    t = table_of(path, doc, "sensitivity", SENSITIVITY_KEYS)
+    if t is None:
+        return None
+    method = t.get("method", "sobol")
+    if method not in SENSITIVITY_METHODS:
+        raise SpecError(path, "sensitivity.method", f"must be one of {', '.join(SENSITIVITY_METHODS)}, "
+                                                    f"got {method!r}")
+    n = whole(path, "sensitivity.n", t.get("n"))
+    if not dispersions:
+        raise SpecError(path, "sensitivity", "needs [dispersions]: the parameters whose influence it measures")
+    return Sensitivity(method, n)
+
+
+def check_one_design(path: Path, doc: dict[str, Any], study: dict[str, Any]) -> None:
+    """At most one design table, with no replicates given and the default sampler."""
+    given = [t for t in (*DESIGN_TABLES, "rare_event", "worst_case") if t in doc]
+    if len(given) > 1:
+        raise SpecError(path, given[1], f"is a second design beside [{given[0]}]; a spec uses one")
+    if given and "replicates" in study:
+        raise SpecError(path, "study.replicates", f"is not given with [{given[0]}]: the design decides how "
+                                                  "many runs each case gets")
+    if given and given[0] == "sensitivity" and study.get("sampler", "random") != "random":
+        raise SpecError(path, "study.sampler", "is a second design beside [sensitivity] (its Saltelli design "
+                                               "draws the points)")

@@ -123,6 +123,8 @@ def test_a_sensitivity_study_runs_its_saltelli_design_and_analyzes(write_spec, t
                       '[sensitivity]\nmethod = "sobol"\nn = 32\n')
     assert load_spec(spec).replicates == 32 * (2 + 2)
     run_study(spec, tmp_path / "s", **QUIET)
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    assert rows["seed"].nunique() == 1 and len(rows) == 128  # the noise held fixed over the design
     assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
     t = pd.read_csv(tmp_path / "s" / "analysis" / "sensitivity.csv")
     assert {"parameter", "metric", "S1", "S1_conf", "ST", "ST_conf"} <= set(t.columns)
@@ -215,6 +217,7 @@ BAD = [
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
      "sensitivity", "second design"),
     (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[sensitivity]\nn = 16\n', "study.sampler", "second design"),
+    (HEAD + DISPERSED + '[sensitivity]\nn = 16\n', "dispersions", "impossible vehicle"),
     (HEAD + 'replicates = 4\n' + DISPERSED + '[[correlation]]\nparams = ["mass_scale", "kp_z"]\nrho = 0.3\n',
      "correlation[0].params", "'kp_z' is not dispersed"),
     (HEAD + 'replicates = 4\n' + DISPERSED + '[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 1.0\n',

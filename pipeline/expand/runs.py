@@ -50,6 +50,12 @@ def replicate_seed(study_seed: int, replicate: int) -> int:
     return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
+def replicate_seeds(spec: Spec) -> list[int]:
+    """The seed of each replicate; a [sensitivity] design holds the noise fixed (replicate 0's
+    seed on every row), so that its indices share out the parameters' variance, not the noise's."""
+    return [replicate_seed(spec.seed, 0 if spec.sensitivity else r) for r in range(spec.replicates)]
+
+
 def resolve(case: Case, seed: int, first: np.ndarray, spec: Spec) -> tuple[RunParams | None, str]:
     """Run parameters of one (case, replicate): the first joint draw that gives a valid vehicle
     (``first`` is the replicate's design draw; later tries come from its streams, only if needed)."""
@@ -83,7 +89,7 @@ def cases(spec: Spec) -> list[Case]:
 def expand(spec: Spec, limits: dict[str, int] | None = None) -> Iterator[Run]:
     """Every run of the study, case by case, replicate by replicate, made as it is asked for;
     ``limits`` (case id -> replicates) keeps only the first replicates of each case."""
-    seeds = [replicate_seed(spec.seed, r) for r in range(spec.replicates)]
+    seeds = replicate_seeds(spec)
     first = first_draws(spec, seeds)
     for case in cases(spec):
         n = case.replicates if limits is None else min(case.replicates, limits.get(case.case_id, 0))

@@ -213,3 +213,31 @@ def check_one_design(path: Path, doc: dict[str, Any], study: dict[str, Any]) -> 
     if given and given[0] == "sensitivity" and study.get("sampler", "random") != "random":
         raise SpecError(path, "study.sampler", "is a second design beside [sensitivity] (its Saltelli design "
                                                "draws the points)")
+
+
+def box(dispersions: tuple[Dispersion, ...]) -> list[tuple[float, float]]:
+    """Each column's range: its distribution's 1e-12 and 1 - 1e-12 quantiles (bounds when truncated)."""
+    out = []
+    for d in dispersions:
+        lo, hi = (float(v) for v in d.frozen.ppf([1e-12, 1 - 1e-12]))
+        out += [(lo, hi)] * d.width
+    return out
+
+
+def check_box(path: Path, table: str, dispersions: tuple[Dispersion, ...], case_params: list[dict[str, Any]]) -> None:
+    """A design that cannot redraw (sensitivity, rare events, worst cases) needs a box of valid
+    vehicles only: every corner of the dispersions' box must be one (the validity rules are
+    bounds on sums of the parameters, so the corners decide)."""
+    import itertools
+
+    from pipeline.sim.params import ParamError, RunParams
+    from pipeline.spec.dispersions import as_parameters
+
+    ranges = box(dispersions)
+    for params in case_params:
+        for corner in itertools.product(*ranges):
+            try:
+                RunParams(**{**params, **as_parameters(np.array(corner), dispersions)})
+            except ParamError as err:
+                raise SpecError(path, "dispersions", f"reach an impossible vehicle at a corner of their box "
+                                f"({err}); [{table}] cannot redraw one: narrow them") from None

@@ -18,7 +18,7 @@ from typing import Any
 from pipeline.errors import SpecError
 from pipeline.sim.codes import METRIC_NAMES
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, ParamError, RunParams, parameter_fields
-from pipeline.spec.designs import (CLAIM_KEYS, DESIGN_TABLES, Correlation, Sensitivity, Stopping, check_one_design,
+from pipeline.spec.designs import (CLAIM_KEYS, DESIGN_TABLES, Correlation, Sensitivity, Stopping, check_box, check_one_design,
                                    columns, parse_correlations, parse_sampler, parse_sensitivity, parse_stopping)
 from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 
@@ -361,6 +361,8 @@ def load_spec(path: str | Path) -> Spec:
                 parse_requirements(path, doc), trace_hz, trace_reps, parse_sampler(path, doc["study"]),
                 parse_correlations(path, doc, parsed), stopping, sensitivity)
     check_cases(path, spec)
+    if sensitivity:
+        check_box(path, "sensitivity", parsed, [case_params(fixed, c) for c in spec.case_values()])
     return spec
 
 

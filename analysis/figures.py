@@ -183,10 +183,32 @@ def sensitivity_bars(a: Analysis, folder: Path) -> Path | None:
     return save(fig, folder / "sensitivity.png")
 
 
+def rare_event_levels(a: Analysis, folder: Path) -> Path | None:
+    """The runs of a subset simulation over the first one or two dispersed parameters, by level,
+    with the failed runs ringed."""
+    if a.rare_event.empty or "in_failure_set" not in a.runs:
+        return None
+    params = [c for c in a.dispersed if c in a.runs and a.runs[c].nunique() > 1][:2]
+    if not params:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    r = a.runs
+    x = r[params[0]]
+    y = r[params[1]] if len(params) > 1 else r[a.rare_metric]
+    sc = ax.scatter(x, y, c=r["level"], s=5, cmap="viridis")
+    failed = r["in_failure_set"]
+    ax.scatter(x[failed], y[failed], s=20, facecolors="none", edgecolors="red", lw=0.8, label="failed")
+    ax.set(xlabel=params[0], ylabel=params[1] if len(params) > 1 else a.rare_metric,
+           title="Subset simulation: runs by level")
+    fig.colorbar(sc, ax=ax, label="level")
+    ax.legend(fontsize=8)
+    return save(fig, folder / "rare_event_levels.png")
+
+
 def all_figures(a: Analysis, store: Path, folder: Path) -> list[Path]:
     """Every figure that applies to the store."""
     folder.mkdir(parents=True, exist_ok=True)
     made = [gains_mse(a, folder), stability_map(a, folder), altitude_traces(a, store, folder),
             noisy_trajectory(a, store, folder), mse_by_snr(a, folder), margins_scatter(a, folder),
-            sensitivity_bars(a, folder)]
+            sensitivity_bars(a, folder), rare_event_levels(a, folder)]
     return [p for p in made if p is not None]

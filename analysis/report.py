@@ -89,6 +89,33 @@ def stopping_section(a: Analysis) -> list[str]:
             md(a.stopping), ""]
 
 
+def rare_event_section(a: Analysis) -> list[str]:
+    """Subset simulation's failure probability per case, with its levels' thresholds."""
+    t = a.rare_event
+    if t.empty:
+        return []
+    shown = t.copy()
+    shown["P(fail) [95%]"] = with_interval(t, "p_fail", "ci_lo", "ci_hi", "p")
+    cols = [c for c in a.case_cols if c in shown] + ["failure", "P(fail) [95%]", "cov", "levels", "n_runs",
+                                                     "thresholds"]
+    return ["## Rare event (subset simulation, OpenTURNS)", "",
+            "Each level keeps the p0 fraction of runs nearest to failure and grows Markov chains from them; "
+            "the thresholds are the metric values each level conditioned on, ending at the failure "
+            "threshold. The interval is lognormal with the estimate's coefficient of variation (exact "
+            "binomial when one level sufficed); an empty P(fail) with an upper end means the levels ran "
+            "out first: P(fail) is below it.", "", md(shown[cols]), ""]
+
+
+def worst_case_section(a: Analysis) -> list[str]:
+    """The worst run each case's search found, replayable by its run id."""
+    t = a.worst_case
+    if t.empty:
+        return []
+    return ["## Worst case (box vertices, then differential evolution)", "",
+            "The worst run found within the budget, noise held fixed; `pipeline replay STORE RUN_ID` "
+            "flies it again.", "", md(t), ""]
+
+
 def sensitivity_section(a: Analysis) -> list[str]:
     """Sobol' indices of each dispersed parameter for each metric, with their bootstrap intervals."""
     t = a.sensitivity
@@ -182,9 +209,10 @@ def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:
              f"{len(a.runs)} runs in {len(s)} cases; {int(s['n_ok'].sum())} ok, {int(s['n_diverged'].sum())} "
              f"diverged, {int(s['n_error'].sum())} errors. Swept: {', '.join(a.case_cols) or 'nothing'}. "
              "Tables are also in this folder as CSV (summary.csv, paired.csv, table1.csv, drivers.csv, "
-             "failure_drivers.csv, sensitivity.csv, stopping.csv, margins_by_*.csv) and margins.parquet.", ""]
+             "failure_drivers.csv, sensitivity.csv, stopping.csv, rare_event.csv, worst_case.csv, margins_by_*.csv) "
+             "and margins.parquet.", ""]
     for section in (summary_section, stopping_section, table1_section, paired_section, drivers_section,
-                    failure_section, sensitivity_section, margins_section):
+                    failure_section, sensitivity_section, rare_event_section, worst_case_section, margins_section):
         lines += section(a)
     if figures:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})\n" for p in figures]

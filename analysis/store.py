@@ -9,20 +9,25 @@ from typing import Any
 import pandas as pd
 
 from pipeline.expand.runs import run_ids
-from pipeline.expand import stopping  # a module, not its names: stopping itself uses analysis.stats
+from pipeline.expand import adaptive, stopping  # modules, not their names: stopping uses analysis.stats
 from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.load import load_spec
 from pipeline.store.row import AXES
-from pipeline.store.inventory import study_rows
+from pipeline.store.inventory import study_rows, version_rows
 from pipeline.store.store import Store
 
 
 def load(store: str | Path) -> pd.DataFrame:
     """The runs of a store's study, one row per run id in id order: the rows of its frozen spec
-    made by the code version study.toml records, and for a [stopping] study those its decisions
-    rest on (``pd.read_parquet(store/'runs')`` gives every stored row, stale or foreign included)."""
+    made by the code version study.toml records; for a [stopping] study those its decisions rest
+    on, for an adaptive design those its algorithms asked for (``pd.read_parquet(store/'runs')``
+    gives every stored row, stale or foreign included)."""
     s = Store(store)
     spec = load_spec(s.spec_path)
+    if spec.adaptive:  # the runs its algorithms asked for
+        rows = version_rows(s.read_runs(), s.code_version())
+        return rows[rows["run_id"].isin(adaptive.progress(spec, adaptive.stored_rows(rows)).asked)] \
+            .reset_index(drop=True)
     rows = study_rows(s.read_runs(), run_ids(spec), s.code_version())
     if spec.stopping:  # only the replicates its decisions rest on
         rows = rows[rows["run_id"].isin(stopping.run_ids_within(spec, stopping.judged(stopping.case_states(spec, rows))))]

@@ -16,6 +16,7 @@ from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired
 from analysis.stats.summary import in_sweep_order, summary
 from analysis.stats.table1 import notes, table1
+from pipeline.expand.adaptive import in_failure_set, progress, stored_rows
 from pipeline.expand.runs import cases as cases_of
 from pipeline.expand.stopping import case_states
 from pipeline.sim.params import VECTOR_FIELDS
@@ -47,6 +48,10 @@ class Analysis:
     quintiles: pd.DataFrame = field(repr=False)  # failure rate per quintile of the strongest driver
     sensitivity: pd.DataFrame = field(repr=False)
     stopping: pd.DataFrame = field(repr=False)  # [stopping]: where each case closed, and why
+    rare_event: pd.DataFrame = field(repr=False)  # [rare_event]: p_fail per case, and its levels
+    worst_case: pd.DataFrame = field(repr=False)  # [worst_case]: the worst run per case
+    dispersed: list[str] = field(default_factory=list)  # the dispersed parameters' columns
+    rare_metric: str = ""  # the metric of a [rare_event] failure
 
     def files(self) -> dict[str, pd.DataFrame]:
         """The tables written to analysis/, by file name."""
@@ -54,7 +59,8 @@ class Analysis:
                 "drivers.csv": self.drivers, "margins_by_pm.csv": self.pm_bands,
                 "margins_by_gm.csv": self.gm_bands, "stability_boundary.csv": self.boundary,
                 "failure_drivers.csv": self.failure_drivers, "failure_by_quintile.csv": self.quintiles,
-                "sensitivity.csv": self.sensitivity, "stopping.csv": self.stopping}
+                "sensitivity.csv": self.sensitivity, "stopping.csv": self.stopping,
+                "rare_event.csv": self.rare_event, "worst_case.csv": self.worst_case}
 
 
 def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) -> Analysis:
@@ -62,6 +68,10 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     unless they are given)."""
     doc = study(store)
     runs = load(store) if runs is None else runs
+    spec = load_spec(Path(store) / "study.toml")
+    if spec.rare_event:
+        runs = runs.assign(in_failure_set=[in_failure_set(row, spec.rare_event)
+                                           for row in runs.to_dict("records")])
     cases = case_columns(doc)
     req = dict(doc.get("requirements", {}))
     summ = summary(runs, cases, req, doc.get("sweep"))
@@ -75,7 +85,6 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     varied = dispersed + [c for c in cases if c in NUMERIC_SWEEPS]
     grid = {"kp_xy", "kd_xy"} <= set(cases)
     fail = failure_drivers(runs, cases, dispersed, req)
-    spec = load_spec(Path(store) / "study.toml")
     return Analysis(
         name=doc["study"]["name"], case_cols=cases, requirements=req, runs=runs, summary=summ,
         margins=marg, paired=pairs, table1=t1, table1_notes=notes(t1) if not t1.empty else [],
@@ -86,7 +95,32 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         quintiles=by_quintile(runs, fail["parameter"].iloc[0], req) if not fail.empty else pd.DataFrame(),
         sensitivity=sobol_indices(runs, cases, design_columns(spec), spec.replicates, spec.seed)
         if spec.sensitivity else pd.DataFrame(),
-        stopping=stopping_table(spec, runs) if spec.stopping else pd.DataFrame())
+        stopping=stopping_table(spec, runs) if spec.stopping else pd.DataFrame(),
+        **adaptive_tables(spec, runs), dispersed=dispersed,
+        rare_metric=spec.rare_event.conditions[0][0] if spec.rare_event else "")
+
+
+def adaptive_tables(spec: Spec, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """rare_event.csv and worst_case.csv: each case's algorithm replayed on the stored rows."""
+    empty = {"rare_event": pd.DataFrame(), "worst_case": pd.DataFrame()}
+    if not spec.adaptive:
+        return empty
+    done = progress(spec, stored_rows(runs)).results
+    labels = {c.case_id: c.values for c in cases_of(spec)}
+    rows = []
+    for case_id, res in done.items():
+        if spec.rare_event:
+            rows.append({**labels[case_id], "failure": spec.rare_event.describe() + " or not ok",
+                         "p_fail": res.p_fail, "cov": res.cov,
+                         "ci_lo": res.ci_lo, "ci_hi": res.ci_hi, "levels": res.levels, "n_runs": res.n_runs,
+                         "thresholds": " ".join(f"{t:.4g}" for t in res.thresholds)})
+        else:
+            w = spec.worst_case
+            params = {c: res.row.get(c) for c in design_columns(spec)}
+            rows.append({**labels[case_id], "metric": w.metric, "goal": "maximize" if w.maximize else "minimize",
+                         "value": res.value, "status": res.row["status"], "run_id": res.run.run_id, **params,
+                         "n_runs": res.n_runs})
+    return {**empty, "rare_event" if spec.rare_event else "worst_case": pd.DataFrame(rows)}
 
 
 def stopping_table(spec: Spec, runs: pd.DataFrame) -> pd.DataFrame:

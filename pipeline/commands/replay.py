@@ -12,7 +12,8 @@ from pipeline.execute.worker import simulate_runs
 from pipeline.expand.runs import expand
 from pipeline.spec.load import SpecError, load_spec
 from pipeline.store.row import METRIC_COLUMNS
-from pipeline.store.inventory import study_rows
+from pipeline.expand.adaptive import progress, stored_rows
+from pipeline.store.inventory import study_rows, version_rows
 from pipeline.version import CODE_VERSION
 
 CHECKED = ("status", "cause", "t_end_s") + METRIC_COLUMNS
@@ -30,10 +31,13 @@ def replay_run(store_dir: str | Path, run_id: str, trace_hz: int | None = None, 
     checked value; True when all match."""
     store = open_store(store_dir)
     spec = load_spec(store.spec_path)
-    run = next((r for r in expand(spec) if r.run_id == run_id), None)
+    version = store.code_version()
+    if spec.adaptive:  # its runs are those its algorithms asked for
+        run = progress(spec, stored_rows(version_rows(store.read_runs(), version))).asked.get(run_id)
+    else:
+        run = next((r for r in expand(spec) if r.run_id == run_id), None)
     if run is None:
         raise SpecError(store.root, "run_id", f"{run_id!r} is not a run of study {spec.name!r}")
-    version = store.code_version()
     stored = study_rows(store.read_runs(), {run_id}, version)
     if stored.empty:
         raise SpecError(store.root, "run_id", f"{run_id!r} has not been run yet (pipeline run first)")

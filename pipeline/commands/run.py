@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable
 
 import pandas as pd
 
 from pipeline.commands import Print
+from pipeline.expand.adaptive import progress, replay, stored_rows
+from pipeline.expand.run import Run
 from pipeline.execute.runner import execute
 from pipeline.expand.design import design_warnings
 from pipeline.expand.runs import case_label, cases, estimated_seconds, expand, run_ids
 from pipeline.expand.stopping import STATE_COLUMNS, case_states, judged, limits, run_ids_within
 from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
-from pipeline.store.inventory import Inventory, study_rows, take_inventory
+from pipeline.store.inventory import Inventory, study_rows, take_inventory, version_rows
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
 
@@ -44,9 +46,13 @@ def spec_change(store: Store, spec: Spec) -> str | None:
     old_doc, new_doc = resolved_document(frozen), resolved_document(spec)
     if old_doc == new_doc:
         return ""
-    old_ids, new_ids = run_ids(frozen), run_ids(spec)
     old_flat, new_flat = flatten(old_doc), flatten(new_doc)
     changed = sorted(k for k in old_flat.keys() | new_flat.keys() if old_flat.get(k) != new_flat.get(k))
+    if spec.adaptive or frozen.adaptive:
+        raise SpecError(spec.path, changed[0], f"differs from the study frozen in {store.spec_path} (changed: "
+                                               f"{', '.join(changed)}); an adaptive design's runs follow from "
+                                               "its whole spec: use --store for a new store")
+    old_ids, new_ids = run_ids(frozen), run_ids(spec)
     if not old_ids <= new_ids:
         raise SpecError(spec.path, changed[0],
                         f"differs from the study frozen in {store.spec_path} (changed: {', '.join(changed)}), "
@@ -98,8 +104,10 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
     store = Store(store_dir or default_store(spec))
     with store.locked():
         change = spec_change(store, spec)
-        expected = run_ids(spec)
-        inventory = take_inventory(store.scan(), expected, CODE_VERSION)
+        stored = store.scan()
+        # an adaptive design's runs are known as it goes: every stored row counts as the study's
+        expected = set(stored.rows["run_id"]) if spec.adaptive else run_ids(spec)
+        inventory = take_inventory(stored, expected, CODE_VERSION)
         rerun = check_version(store, inventory, rerun_stale)
         if rerun:  # the checks are passed: from here on the store is written
             store.set_aside(list(inventory.stale_files))
@@ -113,14 +121,18 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
         for path, why in stored.corrupt:
             say(f"corrupt chunk {path.name} ({why}): moved to {store.quarantine(path).name}; its runs are redone")
         where = f"the dask cluster at {scheduler}" if backend == "dask" else f"{jobs} worker(s)"
-        run_seconds = estimated_seconds(spec) / len(expected)
+        run_seconds = estimated_seconds(spec) / spec.replicates / len(cases(spec))
+
+        def fly(runs: Iterable[Run], n: int) -> None:
+            execute(runs, n, run_seconds, store, spec.trace_hz, jobs, backend, scheduler, quiet)
 
         def run(todo: set[str], limits: dict[str, int] | None = None) -> None:
-            missing = (r for r in expand(spec, limits) if r.run_id in todo)
-            execute(missing, len(todo), run_seconds, store, spec.trace_hz, jobs, backend, scheduler, quiet)
+            fly((r for r in expand(spec, limits) if r.run_id in todo), len(todo))
 
         if spec.stopping:
             rounds(spec, store, expected, run, where, say)
+        elif spec.adaptive:
+            adapt(spec, store, fly, where, say)
         else:
             inventory = take_inventory(stored, expected, CODE_VERSION)
             say(f"{spec.name}: {len(expected)} runs, {len(inventory.done)} already stored, running "
@@ -135,11 +147,38 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
 
 
 def study_table(spec: Spec, store: Store, expected: set[str]) -> pd.DataFrame:
-    """The study's rows of this code version (for [stopping], those its decisions rest on)."""
+    """The study's rows of this code version (for [stopping], those its decisions rest on; for an
+    adaptive design, those its algorithms asked for)."""
+    if spec.adaptive:
+        rows = version_rows(store.read_runs(STATE_COLUMNS), CODE_VERSION)
+        return rows[rows["run_id"].isin(progress(spec, stored_rows(rows)).asked)]
     rows = study_rows(store.read_runs(STATE_COLUMNS), expected, CODE_VERSION)
     if spec.stopping:
         rows = rows[rows["run_id"].isin(run_ids_within(spec, judged(case_states(spec, rows))))]
     return rows
+
+
+def adapt(spec: Spec, store: Store, fly, where: str, say: Print) -> None:
+    """[rare_event] / [worst_case]: each case's algorithm, its batches flown as it asks for them
+    (what the store holds already is answered from it: a resumed study picks up where it stopped)."""
+    stored = stored_rows(version_rows(store.read_runs(STATE_COLUMNS), CODE_VERSION))
+    for case in cases(spec):
+        shown: set[int | None] = set()
+
+        def evaluate(runs: list[Run]) -> list[dict]:
+            missing = list({r.run_id: r for r in runs if r.run_id not in stored}.values())
+            if missing:
+                if missing[0].level not in shown:
+                    shown.add(missing[0].level)
+                    say(f"{case_label(case.values)}: level {missing[0].level}, {len(runs)} runs per batch, "
+                        f"on {where}")
+                fly(iter(missing), len(missing))
+                new = version_rows(store.read_runs(STATE_COLUMNS), CODE_VERSION)
+                stored.update(stored_rows(new[new["run_id"].isin({r.run_id for r in missing})]))
+            return [stored[r.run_id] for r in runs]
+
+        result = replay(spec, case, evaluate)
+        say(f"{case_label(case.values)}: done, {result.n_runs} runs")
 
 
 def rounds(spec: Spec, store: Store, expected: set[str], run, where: str, say: Print) -> None:

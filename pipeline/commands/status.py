@@ -10,8 +10,9 @@ from pipeline.commands import Print
 from pipeline.expand.runs import case_label, cases, run_ids
 from pipeline.expand.stopping import STATE_COLUMNS, case_states, limits, run_ids_within
 from pipeline.spec.load import Spec, SpecError, load_spec
-from pipeline.store.inventory import study_rows, take_inventory
-from pipeline.store.store import Store
+from pipeline.expand.adaptive import progress, stored_rows
+from pipeline.store.inventory import study_rows, take_inventory, version_rows
+from pipeline.store.store import Store, StoredRows
 from pipeline.version import CODE_VERSION
 
 
@@ -31,7 +32,13 @@ def store_status(store_dir: str | Path, say: Print = print) -> dict[str, int]:
     spec = load_spec(store.spec_path)
     version = store.code_version()
     stored = store.scan()
-    inv = take_inventory(stored, run_ids(spec), version)
+    if spec.adaptive:  # the runs its algorithms asked for so far, and the batches they wait for
+        rows = version_rows(store.read_runs(STATE_COLUMNS), version)
+        p = progress(spec, stored_rows(rows))
+        inv = take_inventory(stored, set(p.asked) | {r.run_id for r in p.next_runs} | other_versions(stored, version),
+                             version)
+    else:
+        inv = take_inventory(stored, run_ids(spec), version)
     missing = len(inv.missing)
     if spec.stopping:
         rows = study_rows(store.read_runs(STATE_COLUMNS), inv.expected, version)
@@ -72,3 +79,9 @@ def stopping_lines(spec: Spec, store: Store, version: str) -> list[str]:
         lines.append(f"  {labels[case_id]}: {state}; {s.judged} replicates judged"
                      + (f"; {measures}" if measures else ""))
     return lines
+
+
+def other_versions(stored: StoredRows, version: str) -> set[str]:
+    """Ids of rows made by other code versions (of an adaptive study they are stale, not foreign)."""
+    rows = stored.rows
+    return set(rows.loc[rows["code_version"] != version, "run_id"])

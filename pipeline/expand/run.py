@@ -21,6 +21,7 @@ class Run:
     problem: str  # why params is None
     keep_trace: bool
     random: bool  # False: its case has no dispersion and no noise, so it is run once
+    level: int | None = None  # the step of an adaptive design (a subset level, a search generation)
 
     @property
     def snr_db(self) -> float:

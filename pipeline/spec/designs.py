@@ -9,6 +9,7 @@ how many runs each case gets: ``[stopping]`` (sequential) or ``[sensitivity]``
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,11 +20,15 @@ from pipeline.errors import SpecError
 from pipeline.spec.dispersions import Dispersion
 
 SAMPLERS = ("random", "lhs", "sobol")
-DESIGN_TABLES = ("stopping", "sensitivity")
+DESIGN_TABLES = ("stopping", "sensitivity", "rare_event", "worst_case")
 STOPPING_KEYS = ("batch", "max_replicates", "p_fail_halfwidth", "mean_halfwidth", "claim")
 CLAIM_KEYS = ("reliability", "confidence")
 SENSITIVITY_KEYS = ("method", "n")
 SENSITIVITY_METHODS = ("sobol",)
+RARE_EVENT_KEYS = ("method", "failure", "samples_per_level", "p0", "max_levels")
+RARE_EVENT_METHODS = ("subset",)
+WORST_CASE_KEYS = ("maximize", "minimize", "budget")
+FAILURE = re.compile(r"^\s*([a-z_]+)\s*([<>])\s*([-+0-9.eE]+)\s*$")
 
 
 @dataclass(frozen=True)
@@ -52,6 +57,31 @@ class Sensitivity:
 
     method: str
     n: int
+
+
+@dataclass(frozen=True)
+class RareEvent:
+    """A small failure probability by subset simulation. Failure: any of the conditions
+    (metric, above, threshold), ``metric > threshold`` when above, or a run that did not end ok."""
+
+    method: str
+    conditions: tuple[tuple[str, bool, float], ...]
+    samples_per_level: int
+    p0: float
+    max_levels: int
+
+    def describe(self) -> str:
+        """The failure event as the spec writes it."""
+        return " or ".join(f"{m} {'>' if above else '<'} {t:g}" for m, above, t in self.conditions)
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """The dispersions' box searched for the extreme of one metric, within ``budget`` runs per case."""
+
+    metric: str
+    maximize: bool
+    budget: int
 
 
 def whole(path: Path, key: str, v: Any, low: int = 1) -> int:
@@ -202,17 +232,78 @@ def parse_sensitivity(path: Path, doc: dict[str, Any], dispersions: tuple[Disper
     return Sensitivity(method, n)
 
 
+def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...],
+                     metrics: list[str]) -> RareEvent | None:
+    """[rare_event]: method, failure = "metric > threshold", samples_per_level, p0, max_levels."""
+    from pipeline.spec.load import suggest
+
+    t = table_of(path, doc, "rare_event", RARE_EVENT_KEYS)
+    if t is None:
+        return None
+    method = t.get("method", "subset")
+    if method not in RARE_EVENT_METHODS:
+        raise SpecError(path, "rare_event.method", f"must be one of {', '.join(RARE_EVENT_METHODS)}, got {method!r}")
+    failure = t.get("failure")
+    texts = failure if isinstance(failure, list) else [failure]
+    conditions = []
+    for text in texts:
+        m = FAILURE.match(text) if isinstance(text, str) else None
+        if not m:
+            raise SpecError(path, "rare_event.failure", f'must be "<metric> > <number>" or "<metric> < <number>" '
+                                                        f"(or a list of them), got {text!r}")
+        if m.group(1) not in metrics:
+            raise SpecError(path, "rare_event.failure", f"{m.group(1)!r} is no metric" + suggest(m.group(1), metrics))
+        try:
+            threshold = float(m.group(3))
+        except ValueError:
+            raise SpecError(path, "rare_event.failure", f"{m.group(3)!r} is not a number") from None
+        if len(texts) > 1 and threshold == 0:
+            raise SpecError(path, "rare_event.failure", f"{text!r}: a threshold of a list must not be 0 "
+                                                        "(the conditions are joined by their relative margins)")
+        conditions.append((m.group(1), m.group(2) == ">", threshold))
+    n = whole(path, "rare_event.samples_per_level", t.get("samples_per_level", 1000), 10)
+    p0 = fraction(path, "rare_event.p0", t.get("p0", 0.1), 0.5 + 1e-12)
+    chains = n * p0
+    if abs(chains - round(chains)) > 1e-9 or n % round(chains):
+        raise SpecError(path, "rare_event.p0", f"must split samples_per_level = {n} into whole chains: "
+                                               f"samples_per_level x p0 = {chains:g} must divide {n}")
+    levels = whole(path, "rare_event.max_levels", t.get("max_levels", 10))
+    if not dispersions:
+        raise SpecError(path, "rare_event", "needs [dispersions]: the inputs whose rare values it explores")
+    return RareEvent(method, tuple(conditions), n, p0, levels)
+
+
+def parse_worst_case(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...],
+                     metrics: list[str]) -> WorstCase | None:
+    """[worst_case]: maximize = "<metric>" or minimize = "<metric>", and a budget of runs per case."""
+    from pipeline.spec.load import suggest
+
+    t = table_of(path, doc, "worst_case", WORST_CASE_KEYS)
+    if t is None:
+        return None
+    goals = [k for k in ("maximize", "minimize") if k in t]
+    if len(goals) != 1:
+        raise SpecError(path, "worst_case", "needs one of maximize = \"<metric>\" or minimize = \"<metric>\"")
+    metric = t[goals[0]]
+    if metric not in metrics:
+        raise SpecError(path, f"worst_case.{goals[0]}", f"{metric!r} is no metric" + suggest(str(metric), metrics))
+    budget = whole(path, "worst_case.budget", t.get("budget"), 10)
+    if not dispersions:
+        raise SpecError(path, "worst_case", "needs [dispersions]: the box it searches")
+    return WorstCase(metric, goals[0] == "maximize", budget)
+
+
 def check_one_design(path: Path, doc: dict[str, Any], study: dict[str, Any]) -> None:
     """At most one design table, with no replicates given and the default sampler."""
-    given = [t for t in (*DESIGN_TABLES, "rare_event", "worst_case") if t in doc]
+    given = [t for t in DESIGN_TABLES if t in doc]
     if len(given) > 1:
         raise SpecError(path, given[1], f"is a second design beside [{given[0]}]; a spec uses one")
     if given and "replicates" in study:
         raise SpecError(path, "study.replicates", f"is not given with [{given[0]}]: the design decides how "
                                                   "many runs each case gets")
-    if given and given[0] == "sensitivity" and study.get("sampler", "random") != "random":
-        raise SpecError(path, "study.sampler", "is a second design beside [sensitivity] (its Saltelli design "
-                                               "draws the points)")
+    if given and given[0] != "stopping" and study.get("sampler", "random") != "random":
+        raise SpecError(path, "study.sampler", f"is a second design beside [{given[0]}], which chooses "
+                                               "the points itself")
 
 
 def box(dispersions: tuple[Dispersion, ...]) -> list[tuple[float, float]]:

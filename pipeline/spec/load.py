@@ -18,8 +18,10 @@ from typing import Any
 from pipeline.errors import SpecError
 from pipeline.sim.codes import METRIC_NAMES
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, ParamError, RunParams, parameter_fields
-from pipeline.spec.designs import (CLAIM_KEYS, DESIGN_TABLES, Correlation, Sensitivity, Stopping, check_box, check_one_design,
-                                   columns, parse_correlations, parse_sampler, parse_sensitivity, parse_stopping)
+from pipeline.spec.designs import (CLAIM_KEYS, DESIGN_TABLES, Correlation, RareEvent, Sensitivity, Stopping,
+                                   WorstCase, check_box, check_one_design, columns, parse_correlations,
+                                   parse_rare_event, parse_sampler, parse_sensitivity, parse_stopping,
+                                   parse_worst_case)
 from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 
 PARAMS = parameter_fields()
@@ -56,6 +58,13 @@ class Spec:
     correlations: tuple[Correlation, ...] = ()
     stopping: Stopping | None = None  # then replicates = max_replicates, and each case stops early
     sensitivity: Sensitivity | None = None  # then replicates = n (d + 2), the Saltelli design's rows
+    rare_event: RareEvent | None = None  # then replicates = samples_per_level x max_levels at the most
+    worst_case: WorstCase | None = None  # then replicates = budget
+
+    @property
+    def adaptive(self) -> bool:
+        """A design whose next runs depend on the last ones' results (pipeline/expand/adaptive.py)."""
+        return bool(self.rare_event or self.worst_case)
 
     def case_values(self) -> list[dict[str, Any]]:
         """Every combination of the sweep (full factorial), in the spec's order."""
@@ -353,16 +362,23 @@ def load_spec(path: str | Path) -> Spec:
     check_one_design(path, doc, doc["study"])
     stopping = parse_stopping(path, doc, METRICS)
     sensitivity = parse_sensitivity(path, doc, parsed)
+    rare = parse_rare_event(path, doc, parsed, METRICS)
+    worst = parse_worst_case(path, doc, parsed, METRICS)
     if stopping:
         replicates = stopping.max_replicates
     elif sensitivity:
         replicates = sensitivity.n * (len(columns(parsed)) + 2)
+    elif rare:
+        replicates = rare.samples_per_level * rare.max_levels
+    elif worst:
+        replicates = worst.budget
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
                 parse_requirements(path, doc), trace_hz, trace_reps, parse_sampler(path, doc["study"]),
-                parse_correlations(path, doc, parsed), stopping, sensitivity)
+                parse_correlations(path, doc, parsed), stopping, sensitivity, rare, worst)
     check_cases(path, spec)
-    if sensitivity:
-        check_box(path, "sensitivity", parsed, [case_params(fixed, c) for c in spec.case_values()])
+    for table in ("sensitivity", "rare_event"):  # a worst-case search just skips impossible vehicles
+        if getattr(spec, table):
+            check_box(path, table, parsed, [case_params(fixed, c) for c in spec.case_values()])
     return spec
 
 
@@ -371,7 +387,7 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
     study.toml freezes at the first run, itself a valid spec."""
     doc: dict[str, Any] = {"study": {"name": spec.name, "description": spec.description,
                                      "seed": spec.seed, "sampler": spec.sampler}}
-    if not (spec.stopping or spec.sensitivity):
+    if not (spec.stopping or spec.sensitivity or spec.adaptive):
         doc["study"]["replicates"] = spec.replicates
     varied = set().union(*(claims(n) for n in [*spec.sweep, *(d.name for d in spec.dispersions)]))
     for name, f in PARAMS.items():
@@ -396,6 +412,14 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
                            **({"claim": dict(zip(CLAIM_KEYS, st.claim))} if st.claim else {})}
     if spec.sensitivity:
         doc["sensitivity"] = {"method": spec.sensitivity.method, "n": spec.sensitivity.n}
+    if spec.rare_event:
+        r = spec.rare_event
+        doc["rare_event"] = {"method": r.method, "failure": [f"{m} {'>' if above else '<'} {t!r}"
+                                                             for m, above, t in r.conditions],
+                             "samples_per_level": r.samples_per_level, "p0": r.p0, "max_levels": r.max_levels}
+    if spec.worst_case:
+        w = spec.worst_case
+        doc["worst_case"] = {"maximize" if w.maximize else "minimize": w.metric, "budget": w.budget}
     doc["requirements"] = dict(spec.requirements)
     doc["traces"] = {"hz": spec.trace_hz, "replicates": spec.trace_replicates}
     return doc

@@ -19,7 +19,7 @@ from pipeline.store.row import AXES, METRIC_COLUMNS
 IDENTITY = [("run_id", pa.string()), ("case_id", pa.string()), ("replicate", pa.int64()),
             ("seed", pa.int64()), ("status", pa.string()), ("t_end_s", pa.float64()),
             ("error", pa.string()), ("cause", pa.string()), ("snr_db", pa.float64()),
-            ("random", pa.bool_()), ("code_version", pa.string())]
+            ("random", pa.bool_()), ("level", pa.int64()), ("code_version", pa.string())]
 
 
 def parameter_columns() -> list[tuple[str, pa.DataType]]:

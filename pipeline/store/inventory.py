@@ -54,3 +54,8 @@ def study_rows(runs: pd.DataFrame, expected: set[str], version: str) -> pd.DataF
     keep = runs["run_id"].isin(expected) & (runs["code_version"] == version)
     return (runs[keep].drop_duplicates("run_id").sort_values("run_id", kind="stable")
             .reset_index(drop=True))
+
+
+def version_rows(runs: pd.DataFrame, version: str) -> pd.DataFrame:
+    """The rows of ``runs`` made by a code version (one per run id), in run id order."""
+    return study_rows(runs, set(runs["run_id"]), version)

@@ -45,7 +45,7 @@ def run_row(run: Run, result: RunResult | None, error: str, wall_s: float) -> di
     """The stored row of a run: its identity, parameters, outcome and metrics."""
     row: dict[str, Any] = {
         "run_id": run.run_id, "case_id": run.case_id, "replicate": run.replicate,
-        "seed": run.params.seed if run.params else None, "snr_db": run.snr_db, "random": run.random,
+        "seed": run.params.seed if run.params else None, "snr_db": run.snr_db, "random": run.random, "level": run.level,
         "code_version": CODE_VERSION, "wall_s": wall_s, **parameter_values(run.params),
     }
     if result is None:

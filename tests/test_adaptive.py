@@ -1,0 +1,169 @@
+"""Rare events and worst cases: subset simulation against a closed form and crude Monte Carlo,
+determinism at any worker count and after a kill, and a worst-case search that finds the vertex.
+
+The analytic case: hovering with a PD law, a mass scale s settles exactly g |s - 1| / Kp_z from
+the target (tests/test_simulate.py), so with s ~ N(1, sigma) the failure final_err_m > c has
+probability 2 Q(c Kp_z / (g sigma)).
+"""
+
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+from scipy import stats
+
+from conftest import cli, sorted_rows
+from pipeline.cli import main
+from pipeline.commands.run import run_study
+from pipeline.store.store import Store
+
+QUIET = {"quiet": True, "say": lambda s: None}
+G, KP_Z, SIGMA = 3.711, 0.64, 0.05
+HOVER = f"""
+[study]
+name = "rare"
+seed = {{seed}}
+[simulation]
+duration_s = 60.0
+dynamics_hz = 100
+[trajectory]
+kind = "hover"
+[controller]
+kind = "linear"
+[dispersions]
+mass_scale = {{{{ dist = "normal", mean = 1.0, std = {SIGMA} }}}}
+"""
+
+
+def threshold(p: float) -> float:
+    """The final error c with P(final_err_m > c) = p."""
+    return stats.norm.isf(p / 2) * SIGMA * G / KP_Z
+
+
+def rare_spec(write_spec, p: float, n: int = 1000, seed: int = 1, name: str = "rare"):
+    return write_spec(HOVER.format(seed=seed) + f'[rare_event]\nmethod = "subset"\nfailure = "final_err_m > '
+                      f'{threshold(p):.6f}"\nsamples_per_level = {n}\np0 = 0.1\nmax_levels = 8\n', name)
+
+
+def estimate(store) -> pd.Series:
+    assert main(["analyze", str(store), "--jobs", "1"]) == 0
+    return pd.read_csv(store / "analysis" / "rare_event.csv").iloc[0]
+
+
+def test_subset_simulation_finds_a_1e_4_tail_within_a_factor_2_in_at_most_6000_runs(write_spec, tmp_path):
+    run_study(rare_spec(write_spec, 1e-4), tmp_path / "s", **QUIET)
+    e = estimate(tmp_path / "s")
+    assert 0.5e-4 <= e["p_fail"] <= 2e-4
+    assert e["ci_lo"] <= 1e-4 <= e["ci_hi"]
+    assert e["n_runs"] <= 6000 and e["levels"] >= 4
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    assert len(rows) == e["n_runs"] and sorted(rows["level"].unique()) == list(range(e["levels"]))
+    assert rows["seed"].nunique() == len(rows)  # each run its own noise seed
+
+
+def test_subset_simulation_agrees_with_crude_monte_carlo_at_5_percent(write_spec, tmp_path):
+    run_study(rare_spec(write_spec, 0.05, n=500), tmp_path / "subset", **QUIET)
+    e = estimate(tmp_path / "subset")
+    crude = write_spec(HOVER.format(seed=3).replace('[study]\nname = "rare"', '[study]\nname = "crude"\nreplicates = 2000')
+                       + f"[requirements]\nfinal_err_m_max = {threshold(0.05):.6f}\n", "crude")
+    run_study(crude, tmp_path / "crude", **QUIET)
+    assert main(["analyze", str(tmp_path / "crude"), "--jobs", "1"]) == 0
+    mc = pd.read_csv(tmp_path / "crude" / "analysis" / "summary.csv").iloc[0]
+    assert max(e["ci_lo"], mc["p_fail_lo"]) <= min(e["ci_hi"], mc["p_fail_hi"])  # the intervals overlap
+    for lo, hi in ((e["ci_lo"], e["ci_hi"]), (mc["p_fail_lo"], mc["p_fail_hi"])):
+        assert lo <= 0.05 <= hi
+
+
+def test_the_same_estimate_at_any_jobs_and_after_a_kill(write_spec, tmp_path):
+    spec = rare_spec(write_spec, 1e-3, n=500, seed=5)
+    run_study(spec, tmp_path / "one", jobs=1, **QUIET)
+    run_study(spec, tmp_path / "two", jobs=2, **QUIET)
+    pd.testing.assert_frame_equal(sorted_rows(tmp_path / "one"), sorted_rows(tmp_path / "two"))
+    store = Store(tmp_path / "killed")
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store.root),
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    end = time.monotonic() + 120
+    while len(store.part_files()) < 3:  # a level or so stored
+        assert proc.poll() is None and time.monotonic() < end
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert 0 < len(pd.read_parquet(store.runs)) < len(sorted_rows(tmp_path / "one"))
+    resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    pd.testing.assert_frame_equal(sorted_rows(store.root), sorted_rows(tmp_path / "one"))
+    assert estimate(store.root)["p_fail"] == estimate(tmp_path / "one")["p_fail"]
+
+
+def test_a_worst_case_search_finds_the_vertex_within_its_budget_and_replays(write_spec, tmp_path):
+    spec = write_spec("""
+        [study]
+        name = "worst"
+        seed = 2
+        [simulation]
+        duration_s = 10.0
+        [noise]
+        snr_db = 60.0
+        [dispersions]
+        mass_scale = { dist = "uniform", low = 0.8, high = 1.2 }
+        kp_z = { dist = "uniform", low = 0.5, high = 0.8 }
+        [worst_case]
+        maximize = "mse_z"
+        budget = 60
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
+    w = pd.read_csv(tmp_path / "s" / "analysis" / "worst_case.csv").iloc[0]
+    # the mass offset g dm / m / Kp_z is largest at the heaviest plant and the lowest gain
+    assert (w["mass_scale"], w["kp_z"]) == (1.2, 0.5) and w["n_runs"] <= 60
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    assert len(rows) <= 60 and rows["mse_z"].max() == w["value"] and rows["seed"].nunique() == 1
+    replay = cli("replay", str(tmp_path / "s"), w["run_id"])
+    assert replay.returncode == 0 and "matches the store bit for bit" in replay.stdout
+
+
+HEAD = '[study]\nname = "bad"\n[dispersions]\nmass_scale = { dist = "normal", mean = 1.0, std = 0.05 }\n'
+BAD = [
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\np0 = 1.5\n', "rare_event.p0", "(0, 0.5"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\np0 = 0\n', "rare_event.p0", "(0, 0.5"),
+    (HEAD + '[rare_event]\nfailure = "mse_z >> 0.5"\n', "rare_event.failure", "<metric> > <number>"),
+    (HEAD + '[rare_event]\nfailure = "mse_q > 0.5"\n', "rare_event.failure", "mse_z"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nsamples_per_level = 1000\np0 = 0.3\n', "rare_event.p0",
+     "whole chains"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nmethod = "crude"\n', "rare_event.method", "subset"),
+    (HEAD + '[worst_case]\nmaximize = "mse_z"\nminimize = "fuel_kg"\nbudget = 100\n', "worst_case", "one of"),
+    (HEAD + '[worst_case]\nmaximize = "mse_z"\nbudget = 5\n', "worst_case.budget", ">= 10"),
+    ('[study]\nname = "bad"\n[worst_case]\nmaximize = "mse_z"\nbudget = 50\n', "worst_case", "needs [dispersions]"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\n[worst_case]\nmaximize = "mse_z"\nbudget = 50\n',
+     "worst_case", "second design"),
+]
+
+
+@pytest.mark.parametrize("text,key,allowed", BAD, ids=[f"{b[1]}-{i}" for i, b in enumerate(BAD)])
+def test_a_bad_adaptive_design_exits_2_naming_the_key(tmp_path, monkeypatch, capsys, text, key, allowed):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(text)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(spec)]) == 2
+    err = capsys.readouterr().err
+    assert key in err and allowed in err and "Traceback" not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+def test_a_failure_of_several_conditions_is_any_of_them_by_relative_margin():
+    from pipeline.expand.adaptive import in_failure_set, limit_value
+    from pipeline.spec.designs import RareEvent
+
+    r = RareEvent("subset", (("mse_z", True, 1.0), ("max_tilt_deg", True, 30.0)), 100, 0.1, 5)
+    row = {"status": "ok", "mse_z": 0.5, "max_tilt_deg": 20.0}
+    assert limit_value(row, r.conditions) == pytest.approx(max(-0.5, -1 / 3))
+    assert not in_failure_set(row, r)
+    assert in_failure_set({**row, "mse_z": 1.2}, r) and in_failure_set({**row, "max_tilt_deg": 31.0}, r)
+    assert in_failure_set({**row, "status": "diverged"}, r)
+    one = RareEvent("subset", (("final_err_m", False, 0.2),), 100, 0.1, 5)  # failure below a threshold
+    assert in_failure_set({"status": "ok", "final_err_m": 0.1}, one)
+    assert not in_failure_set({"status": "ok", "final_err_m": 0.3}, one)

@@ -52,4 +52,13 @@ def design_lines(spec: Spec) -> list[str]:
                      "count above is the most it can take")
     if spec.sensitivity:
         lines.append(f"sensitivity: Saltelli design, n = {spec.sensitivity.n}: {spec.replicates} runs per case")
+    if spec.rare_event:
+        r = spec.rare_event
+        lines.append(f"rare event: subset simulation of P({r.describe()} or not ok), {r.samples_per_level} runs per "
+                     f"level, p0 = {r.p0:g}, at most {r.max_levels} levels: the run count above is the most it "
+                     "can take")
+    if spec.worst_case:
+        w = spec.worst_case
+        lines.append(f"worst case: {'maximize' if w.maximize else 'minimize'} {w.metric} over the box, "
+                     f"{w.budget} runs per case")
     return lines + design_warnings(spec)

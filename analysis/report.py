@@ -135,11 +135,13 @@ def table1_section(a: Analysis) -> list[str]:
     if a.table1.empty:
         return []
     t1 = a.table1
-    t = t1[["controller", "noise", "n"]].copy()
+    t = t1[["controller", "noise", *(["noise_model"] if "noise_model" in t1 else []), "n"]].copy()
     for axis in "xyz":
         m = f"mse_{axis}"
         t[f"MSE {axis} [95% CI]"] = with_interval(t1, m, f"{m}_lo", f"{m}_hi", m)
         t[f"paper {axis}"] = t1[f"paper_{m}"]
+    t["MSE z / noise-free [95% CI]"] = with_interval(t1, "ratio_z", "ratio_z_lo", "ratio_z_hi", "ratio")
+    t["paper ratio"] = t1["paper_ratio_z"]
     return ["## Table 1 reproduction (MSE, m^2)", "", md(t), "", *[f"- {n}" for n in a.table1_notes], ""]
 
 

@@ -52,17 +52,31 @@ def vee(S: np.ndarray) -> np.ndarray:
     return np.array([S[2, 1], S[0, 2], S[1, 0]])
 
 
-def commanded_acceleration(meas: np.ndarray, ref: np.ndarray, g: dict) -> np.ndarray:
-    """x_d'' + K_d (x_d' - x') + K_p (x_d - x) per axis, K = diag(xy, xy, z)."""
+def commanded_acceleration(meas: np.ndarray, ref: np.ndarray, g: dict, integral: np.ndarray | None = None
+                           ) -> np.ndarray:
+    """x_d'' + K_d (x_d' - x') + K_p (x_d - x) + K_i int e per axis, K = diag(xy, xy, z)."""
     kp = np.array([g["kp_xy"], g["kp_xy"], g["kp_z"]])
     kd = np.array([g["kd_xy"], g["kd_xy"], g["kd_z"]])
-    return ref[6:9] + kd * (ref[3:6] - meas[3:6]) + kp * (ref[0:3] - meas[0:3])
+    ki = np.array([g.get("ki_xy", 0.0), g.get("ki_xy", 0.0), g.get("ki_z", 0.0)])
+    i_term = 0.0 if integral is None else ki * integral
+    return ref[6:9] + kd * (ref[3:6] - meas[3:6]) + kp * (ref[0:3] - meas[0:3]) + i_term
+
+
+def integrated(integral: np.ndarray, meas: np.ndarray, ref: np.ndarray, g: dict, T: float) -> np.ndarray:
+    """MODEL.md's integral action: the error's integral by the rectangle rule, clamped so that
+    |ki int e| <= i_limit."""
+    ki = np.array([g["ki_xy"], g["ki_xy"], g["ki_z"]])
+    out = integral + (ref[0:3] - meas[0:3]) * T
+    with np.errstate(divide="ignore", over="ignore"):
+        bound = np.where(ki > 0, g["i_limit"] / ki, np.inf)
+    return np.clip(out, -bound, bound)
 
 
 def position_law(kind: str, meas: np.ndarray, ref: np.ndarray, mass: float, grav: float,
-                 g: dict) -> tuple[float, np.ndarray, np.ndarray]:
-    """(u1, R_d, eta_d) of MODEL.md's position loops; meas = (x, v, eta, w), ref = (x_d, v_d, a_d, psi_d)."""
-    acc = commanded_acceleration(meas, ref, g)
+                 g: dict, integral: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray]:
+    """(u1, R_d, eta_d) of MODEL.md's position loops; meas = (x, v, eta, w), ref = (x_d, v_d, a_d, psi_d);
+    ``integral`` is the integral after this update's error (integrated)."""
+    acc = commanded_acceleration(meas, ref, g, integral)
     psi_d = ref[9]
     if kind == "linear":
         u1 = mass * (grav + acc[2])

@@ -32,7 +32,8 @@ def vec(n: int, scale: float):
 
 angles = st.tuples(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2), st.floats(-math.pi + 1e-6, math.pi - 1e-6))
 yaw = st.floats(-math.pi + 1e-6, math.pi - 1e-6).filter(lambda a: abs(a) > 0.05)
-gains = st.builds(Gains, *(st.floats(0.05, 5.0) for _ in range(8)), st.floats(0.0, 10.0))
+gains = st.builds(Gains, *(st.floats(0.05, 5.0) for _ in range(8)), st.floats(0.0, 10.0),
+                  st.floats(0.0, 0.5), st.floats(0.0, 0.5), st.floats(0.1, 2.0))
 
 
 def measurement(pos, vel, eta, rates) -> np.ndarray:
@@ -45,12 +46,16 @@ def reference(pos, vel, acc, psi_d) -> np.ndarray:
 
 @settings(max_examples=300, deadline=None)
 @given(st.sampled_from(KINDS), vec(3, 20.0), vec(3, 5.0), angles, vec(3, 1.0),
-       vec(3, 20.0), vec(3, 5.0), vec(3, 1.0), yaw, gains)
-def test_position_loop_is_model_md(kind, pos, vel, eta, rates, pos_d, vel_d, acc_d, psi_d, g):
+       vec(3, 20.0), vec(3, 5.0), vec(3, 1.0), yaw, gains, vec(3, 4.0))
+def test_position_loop_is_model_md(kind, pos, vel, eta, rates, pos_d, vel_d, acc_d, psi_d, g, integral):
     meas = measurement(pos, vel, eta, rates)
     r = reference(pos_d + np.array([0, 0, 30.0]), vel_d, acc_d, psi_d)
-    u1, Rd, eta_d = position_loop(CONTROLLER_KINDS[kind], meas, r, MODEL, g)
-    u1_ref, Rd_ref, eta_d_ref = ref.position_law(kind, meas, r, MODEL.mass, MODEL.gravity, g._asdict())
+    expected_integral = ref.integrated(integral, meas, r, g._asdict(), 0.5)
+    state = integral.copy()
+    u1, Rd, eta_d = position_loop(CONTROLLER_KINDS[kind], meas, r, MODEL, g, state, 0.5)
+    np.testing.assert_allclose(state, expected_integral, rtol=1e-12, atol=1e-12)
+    u1_ref, Rd_ref, eta_d_ref = ref.position_law(kind, meas, r, MODEL.mass, MODEL.gravity, g._asdict(),
+                                                 expected_integral)
     assert math.isclose(u1, u1_ref, rel_tol=1e-10, abs_tol=1e-7)
     np.testing.assert_allclose(eta_d, eta_d_ref, rtol=0, atol=1e-10)
     np.testing.assert_allclose(Rd, Rd_ref, rtol=0, atol=1e-12)
@@ -67,7 +72,7 @@ def test_attitude_loop_is_model_md(kind, eta, rates, eta_target, g):
 
 
 def test_the_linear_yaw_error_is_wrapped_across_the_seam():
-    g = Gains(0.16, 0.72, 0.64, 1.44, 4.0, 3.6, 1.0, 2.0, 7.0)
+    g = Gains(0.16, 0.72, 0.64, 1.44, 4.0, 3.6, 1.0, 2.0, 7.0, 0.0, 0.0, 1.0)
     meas = measurement(np.zeros(3), np.zeros(3), (0.0, 0.0, 3.0), np.zeros(3))
     eta_d = np.array([0.0, 0.0, -3.0])  # 6 rad apart one way, 2 pi - 6 = 0.283 rad the short way
     M = attitude_loop(CONTROLLER_KINDS["linear"], meas, euler_to_rotation(*eta_d), eta_d, MODEL, g)
@@ -75,11 +80,11 @@ def test_the_linear_yaw_error_is_wrapped_across_the_seam():
 
 
 def test_the_weighted_law_never_averages_yaw_across_the_seam():
-    g = Gains(0.16, 0.72, 0.64, 1.44, 4.0, 3.6, 1.0, 2.0, 7.0)
+    g = Gains(0.16, 0.72, 0.64, 1.44, 4.0, 3.6, 1.0, 2.0, 7.0, 0.0, 0.0, 1.0)
     # measured yaw just below +pi, the target (b1c at psi_d) just above -pi: 0.1 rad apart
     meas = measurement(np.array([0.0, 0.0, 20.0]), np.zeros(3), (0.2, 0.1, math.pi - 0.05), np.zeros(3))
     r = reference(np.array([1.0, 0.5, 20.0]), np.zeros(3), np.zeros(3), -math.pi + 0.05)
-    u1, _, _ = position_loop(CONTROLLER_KINDS["weighted_geometric"], meas, r, MODEL, g)
+    u1, _, _ = position_loop(CONTROLLER_KINDS["weighted_geometric"], meas, r, MODEL, g, np.zeros(3), 0.5)
     assert math.isclose(u1, ref.position_law("weighted_geometric", meas, r, MODEL.mass, MODEL.gravity,
                                              g._asdict())[0], rel_tol=1e-12)
     # the literal average (w psi + psi_d) / (w + 1) would put b3w's yaw near 2.4 rad: another thrust

@@ -41,15 +41,30 @@ def zoh(Ac: np.ndarray, Bc: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarra
     return E[:n, :n], E[:n, n:]
 
 
-def double_integrator(gain: float, kp: float, kd: float, T: float) -> Loop:
-    """PD on (angle, rate) of the plant gain / s^2 at period T: the attitude and vertical loops."""
+def with_integral(A: np.ndarray, B: np.ndarray, K: np.ndarray, ki: float, T: float, scale: float = 1.0) -> Loop:
+    """The loop with integral action on its first state (the position error, -x at regulation):
+    I_k = I_(k-1) - T x_k by the rectangle rule, and u = -K s + scale ki I_k (MODEL.md). With the
+    state s = (states, I_(k-1)): u = -(K + scale ki T e_1) s + scale ki I_(k-1)."""
+    n = len(A)
+    A2 = np.zeros((n + 1, n + 1))
+    A2[:n, :n], A2[n, 0], A2[n, n] = A, -T, 1.0
+    B2 = np.vstack([B, [[0.0]]])
+    K2 = np.hstack([K, [[-scale * ki]]])
+    K2[0, 0] += scale * ki * T
+    return Loop(A2, B2, K2, T)
+
+
+def double_integrator(gain: float, kp: float, kd: float, T: float, ki: float = 0.0) -> Loop:
+    """PD (PID with ki > 0) on (angle, rate) of the plant gain / s^2 at period T: the attitude and
+    vertical loops."""
     A = np.array([[1.0, T], [0.0, 1.0]])
     B = gain * np.array([[T * T / 2.0], [T]])
-    return Loop(A, B, np.array([[kp, kd]]), T)
+    K = np.array([[kp, kd]])
+    return with_integral(A, B, K, ki, T) if ki > 0 else Loop(A, B, K, T)
 
 
 def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: float,
-            kp_xy: float, kd_xy: float, gravity: float, T_inner: float, T_outer: float) -> Loop:
+            kp_xy: float, kd_xy: float, gravity: float, T_inner: float, T_outer: float, ki_xy: float = 0.0) -> Loop:
     """Lateral position at the outer rate, in series with the closed inner attitude loop.
 
     The state (x, v, angle, rate) is sampled at the inner rate with the attitude command held;
@@ -67,6 +82,8 @@ def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: f
     A2 = np.linalg.matrix_power(A_in, n)
     B2 = sum(np.linalg.matrix_power(A_in, j) @ B_in for j in range(n))
     K_outer = np.array([[kp_xy / gravity, kd_xy / gravity, 0.0, 0.0]])
+    if ki_xy > 0:
+        return with_integral(A2, B2, K_outer, ki_xy, T_outer, 1.0 / gravity)
     return Loop(A2, B2, K_outer, T_outer)
 
 
@@ -80,8 +97,10 @@ def run_loops(p: dict[str, float]) -> dict[str, Loop]:
         "roll": double_integrator(j_ratio[0], p["kp_att"], p["kd_att"], T_att),
         "pitch": double_integrator(j_ratio[1], p["kp_att"], p["kd_att"], T_att),
         "yaw": double_integrator(j_ratio[2], p["kp_yaw"], p["kd_yaw"], T_att),
-        "z": double_integrator(m_ratio, p["kp_z"], p["kd_z"], T_pos),
+        "z": double_integrator(m_ratio, p["kp_z"], p["kd_z"], T_pos, p.get("ki_z", 0.0)),
         # x moves with pitch (x'' = g theta), y with roll (y'' = -g phi, phi_d = -y''/g): same loop
-        "x": lateral(j_ratio[1], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos),
-        "y": lateral(j_ratio[0], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos),
+        "x": lateral(j_ratio[1], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos,
+                     p.get("ki_xy", 0.0)),
+        "y": lateral(j_ratio[0], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos,
+                     p.get("ki_xy", 0.0)),
     }

@@ -14,7 +14,7 @@ from analysis.margins.loops import run_loops
 # The run columns the linearised loops depend on (the controller kind is not one of them)
 PLANT_COLUMNS = ["inertia_scale_xx", "inertia_scale_yy", "inertia_scale_zz", "mass_scale", "attitude_hz",
                  "position_hz", "gravity_m_s2", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "kp_z", "kd_z",
-                 "kp_xy", "kd_xy"]
+                 "kp_xy", "kd_xy", "ki_xy", "ki_z"]
 PLANTS_PER_PROCESS = 2000  # fewer plants take under a second in this process: no worker start-up to pay
 MARGIN_COLUMNS = ["run_id", "loop", "gm_db", "gm_db_control", "pm_deg", "wgc_rad_s", "wpc_rad_s",
                   "delay_margin_s", "disk_margin", "stable", "meets_requirement"]

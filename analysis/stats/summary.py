@@ -10,7 +10,7 @@ import pandas as pd
 from analysis.stats.intervals import (mean_interval, proportion_interval, success_lower_bound,
                                       tolerance_bound, zero_failure_runs)
 
-METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg")
+METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "osc_tilt_deg")
 CLAIMS = ((0.9973, 0.90),)  # (reliability, confidence) of the zero-failure claim reported
 
 
@@ -53,7 +53,7 @@ def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str
     row: dict[str, Any] = {"n": n, "random": random,
                            **{f"n_{s}": int(counts.get(s, 0)) for s in ("ok", "diverged", "error")}}
     ok = runs[runs["status"] == "ok"]
-    for m in METRICS:
+    for m in (m for m in METRICS if m in runs):  # a table from an older store may lack a metric
         row.update({f"{m}_{k}": v for k, v in metric_stats(ok[m]).items()})
     n_div = row["n_diverged"]
     row["p_diverge"], row["p_diverge_lo"], row["p_diverge_hi"] = proportion_interval(n_div, n)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 
 # MODEL.md, "What the paper found" (m^2); one noise realisation per cell in the paper
@@ -19,34 +20,64 @@ AXES = ("x", "y", "z")
 
 
 def table1(summary: pd.DataFrame) -> pd.DataFrame:
-    """Rows of the paper's cells found in a summary (needs controller and snr_db columns)."""
+    """Rows of the paper's cells found in a summary (needs controller and snr_db columns), per noise
+    model when it is swept, with each cell's MSE z over the same controller's noise-free MSE z
+    (its interval from the mean's: the noise-free run is one experiment) beside the paper's."""
     if not {"controller", "snr_db"} <= set(summary.columns):
         return pd.DataFrame()
+    models = list(dict.fromkeys(summary["noise_model"])) if "noise_model" in summary else [None]
     rows = []
-    for (controller, snr), paper in PAPER.items():
-        hit = summary[(summary["controller"] == controller) & (summary["snr_db"] == snr)]
-        if hit.empty:
-            continue
-        s = hit.iloc[0]
-        row = {"controller": controller, "noise": "none" if math.isinf(snr) else f"SNR {snr:g} dB",
-               "n": int(s["n"])}
-        for axis, p in zip(AXES, paper):
-            m = f"mse_{axis}"
-            row[f"{m}"] = s[f"{m}_mean"]
-            row[f"{m}_lo"], row[f"{m}_hi"] = s[f"{m}_mean_lo"], s[f"{m}_mean_hi"]
-            row[f"paper_{m}"] = p
-        rows.append(row)
+    for model in models:
+        s_model = summary if model is None else summary[summary["noise_model"] == model]
+        for (controller, snr), paper in PAPER.items():
+            hit = s_model[(s_model["controller"] == controller) & (s_model["snr_db"] == snr)]
+            base = s_model[(s_model["controller"] == controller) & (s_model["snr_db"] == math.inf)]
+            if hit.empty:
+                continue
+            s = hit.iloc[0]
+            row = {"controller": controller, "noise": "none" if math.isinf(snr) else f"SNR {snr:g} dB",
+                   **({"noise_model": model} if model is not None else {}), "n": int(s["n"])}
+            for axis, p in zip(AXES, paper):
+                m = f"mse_{axis}"
+                row[f"{m}"] = s[f"{m}_mean"]
+                row[f"{m}_lo"], row[f"{m}_hi"] = s[f"{m}_mean_lo"], s[f"{m}_mean_hi"]
+                row[f"paper_{m}"] = p
+            z0 = float(base["mse_z_mean"].iloc[0]) if not base.empty else math.nan
+            row["ratio_z"], row["ratio_z_lo"], row["ratio_z_hi"] = (s["mse_z_mean"] / z0, s["mse_z_mean_lo"] / z0,
+                                                                    s["mse_z_mean_hi"] / z0)
+            row["paper_ratio_z"] = paper[2] / PAPER[(controller, math.inf)][2]
+            rows.append(row)
     return pd.DataFrame(rows)
 
 
 def cell(t: pd.DataFrame, controller: str, noise: str, metric: str) -> float:
-    """One number of the reproduction."""
+    """One number of the reproduction (of the first noise model in the table)."""
+    if "noise_model" in t:
+        t = t[t["noise_model"] == t["noise_model"].iloc[0]]
     return float(t[(t["controller"] == controller) & (t["noise"] == noise)][metric].iloc[0])
+
+
+def reading(t: pd.DataFrame) -> str | None:
+    """Which noise model's growth of MSE z matches the paper's, by the mean |log(ratio / paper's)|."""
+    if "noise_model" not in t:
+        return None
+    noisy = t[t["noise"] != "none"].dropna(subset=["ratio_z"])
+    if noisy.empty:
+        return None
+    error = {m: float(np.mean(np.abs(np.log(g["ratio_z"] / g["paper_ratio_z"]))))
+             for m, g in noisy.groupby("noise_model")}
+    best = min(error, key=error.get)
+    detail = "; ".join(f"{m}: a factor {math.exp(e):.2g} off on average" for m, e in error.items())
+    at90 = noisy[(noisy["noise_model"] == best) & (noisy["noise"] == "SNR 90 dB")]
+    cells = ", ".join(f"{c} {r:.3g} (paper {p:.3g})" for c, r, p in
+                      zip(at90["controller"], at90["ratio_z"], at90["paper_ratio_z"]))
+    return (f"Which SNR did the paper mean? The growth of MSE z with noise (ratio to the noise-free run) "
+            f"supports the {best} model ({detail}); at 90 dB it gives {cells}.")
 
 
 def notes(t: pd.DataFrame) -> list[str]:
     """Where our numbers agree with the paper's qualitative findings and where they differ."""
-    if t.empty or len(t) < 9:
+    if t.empty or len(t.drop_duplicates(["controller", "noise"])) < 9:
         return ["Table 1 needs the three controllers at no noise, SNR 90 and 80 dB."]
     out = []
     lat = [cell(t, c, "none", "mse_x") for c in ("linear", "geometric", "weighted_geometric")]
@@ -62,13 +93,15 @@ def notes(t: pd.DataFrame) -> list[str]:
                f"weighted controller's (paper 57x).")
     worse = [c for c in z if cell(t, c, "SNR 80 dB", "mse_z") > z[c]]
     rel = max(cell(t, c, "SNR 80 dB", "mse_z") / z[c] for c in z)
+    first = t["noise_model"].iloc[0] if "noise_model" in t else "measurement"
     out.append(f"Noise degrades all three: the direction {'agrees' if len(worse) == 3 else 'differs'} "
-               f"({len(worse)} of 3 grow), the size differs: at SNR 80 dB the vertical MSE grows by at most "
-               f"{(rel - 1) * 100:.2g}% here, against 4x to 300x in the "
-               "paper. With sigma = rms(signal) 10^(-SNR/20), 80 dB is 1e-4 of the signal (about 1 mm of "
-               "position noise, 0.1 N of thrust noise): too little to matter. The paper's growth implies a "
-               "far larger noise, so its SNR must be defined otherwise (it gives no definition); see the "
-               "SNR sweep down to 20 dB for where noise starts to bite.")
+               f"({len(worse)} of 3 grow); under the {first} model, at SNR 80 dB the vertical MSE grows by "
+               f"at most {(rel - 1) * 100:.3g}% here, against 4x to 300x in the paper. With the measurement "
+               "model's sigma = rms(signal) 10^(-SNR/20), 80 dB is 1e-4 of the signal (about 1 mm of position "
+               "noise): too little to matter; the process model (MODEL.md, noise models) puts the noise "
+               "into the flown state at every step instead.")
+    if reading(t):
+        out.append(reading(t))
     out.append("Absolute values differ: the paper gives neither its vehicle nor its circle, and used one "
                "noise realisation per cell; these numbers are means over seeded replicates of MODEL.md's "
                "documented estimates, with 95% t intervals.")

@@ -21,7 +21,7 @@ from pipeline.sim.rotations import attitude_error, euler_to_rotation, rotation_t
 
 
 class Gains(NamedTuple):
-    """Controller gains (attitude gains normalised by inertia) and the weighting w."""
+    """Controller gains (attitude gains normalised by inertia), the weighting w and integral action."""
 
     kp_xy: float
     kd_xy: float
@@ -32,6 +32,9 @@ class Gains(NamedTuple):
     kp_yaw: float
     kd_yaw: float
     weight: float
+    ki_xy: float
+    ki_z: float
+    i_limit: float  # |ki * integral| at most this (m/s^2)
 
 
 @njit(cache=True)
@@ -48,14 +51,27 @@ def desired_rotation(force: np.ndarray, yaw: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def position_loop(kind: int, meas: np.ndarray, ref: np.ndarray, model: Body,
-                  gains: Gains) -> tuple[float, np.ndarray, np.ndarray]:
-    """Thrust u1, desired rotation R_d and desired ZXY Euler angles from one measurement."""
+def integrate(integral: np.ndarray, e: tuple[float, float, float], gains: Gains, T: float) -> None:
+    """The position errors' integral by the rectangle rule at the position rate, held where
+    |ki * integral| would pass ``i_limit`` (anti-windup)."""
+    for i in range(3):
+        ki = gains.ki_z if i == 2 else gains.ki_xy
+        integral[i] += e[i] * T
+        if ki > 0.0:
+            integral[i] = min(max(integral[i], -gains.i_limit / ki), gains.i_limit / ki)
+
+
+@njit(cache=True)
+def position_loop(kind: int, meas: np.ndarray, ref: np.ndarray, model: Body, gains: Gains,
+                  integral: np.ndarray, T: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """Thrust u1, desired rotation R_d and desired ZXY Euler angles from one measurement; the
+    integral of the position errors (updated in place) adds ki times it (MODEL.md, integral action)."""
     ex, ey, ez = ref[0] - meas[0], ref[1] - meas[1], ref[2] - meas[2]
     evx, evy, evz = ref[3] - meas[3], ref[4] - meas[4], ref[5] - meas[5]
-    ax = ref[6] + gains.kd_xy * evx + gains.kp_xy * ex
-    ay = ref[7] + gains.kd_xy * evy + gains.kp_xy * ey
-    az = ref[8] + gains.kd_z * evz + gains.kp_z * ez
+    integrate(integral, (ex, ey, ez), gains, T)
+    ax = ref[6] + gains.kd_xy * evx + gains.kp_xy * ex + gains.ki_xy * integral[0]
+    ay = ref[7] + gains.kd_xy * evy + gains.kp_xy * ey + gains.ki_xy * integral[1]
+    az = ref[8] + gains.kd_z * evz + gains.kp_z * ez + gains.ki_z * integral[2]
     yaw_d = ref[9]
     if kind == LINEAR:
         u1 = model.mass * (model.gravity + az)

@@ -52,7 +52,7 @@ def true_body(p: RunParams) -> Body:
 
 def gains(p: RunParams) -> Gains:
     """The controller gains of a run."""
-    return Gains(*(float(getattr(p, f)) for f in Gains._fields))
+    return Gains(*(float(getattr(p, {"i_limit": "i_limit_m_s2"}.get(f, f))) for f in Gains._fields))
 
 
 def noise_levels(p: RunParams) -> tuple[np.ndarray, np.ndarray]:
@@ -79,12 +79,19 @@ def timing(p: RunParams, trace_hz: float) -> Timing:
 
 
 def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
-    """One run's row of each ``Batch`` field. Noise comes from ``numpy.random.default_rng(p.seed)``:
-    12 sensor then 8 thruster standard normals per attitude update, drawn up front."""
+    """One run's row of each ``Batch`` field, and its generator. Noise comes from
+    ``numpy.random.default_rng(p.seed)``: 12 sensor then 8 thruster standard normals per attitude
+    update, drawn up front; then, for process noise, 9 normals per step, a block per update."""
     engines = engine_set(p)
     n_updates = -(-t.n_steps // t.steps_per_attitude)
     rng = np.random.default_rng(p.seed)
     relative, absolute = noise_levels(p)
+    process = np.zeros(7)
+    if p.noise_model == "process":  # the flown state is perturbed; the controllers measure it exactly
+        groups = [0, 1, 3]  # position, velocity, body rate
+        process[1:4], process[4:7] = relative[groups], absolute[groups]
+        process[0] = float(any(process[1:4] > 0) or any(process[4:7] > 0))
+        relative[:4], absolute[:4] = 0.0, -1.0
     return dict(
         controller=CONTROLLER_KINDS[p.controller], trajectory=TRAJECTORY_KINDS[p.trajectory],
         trajectory_params=np.array([p.radius_m, p.period_s, p.altitude_m], dtype=float),
@@ -93,7 +100,8 @@ def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
                          p.error_limit_m, p.isp_s * G0], dtype=float),
         pinv=engines.allocation_pinv(), directions=engines.directions, arms=engines.torque_arms,
         noise_relative=relative, noise_absolute=absolute,
-        sensor_z=rng.standard_normal((n_updates, 12)), thrust_z=rng.standard_normal((n_updates, 8)))
+        sensor_z=rng.standard_normal((n_updates, 12)), thrust_z=rng.standard_normal((n_updates, 8)),
+        process=process, rng=rng)
 
 
 def fly_prepared(t: Timing, lanes: list[dict[str, np.ndarray]]) -> list[RunResult]:
@@ -104,7 +112,8 @@ def fly_prepared(t: Timing, lanes: list[dict[str, np.ndarray]]) -> list[RunResul
         batch = Batch(**{f: np.ascontiguousarray(np.array([g[f] for g in group])) for f in Batch._fields})
         n_trace_max = -(-t.n_steps // t.steps_per_trace) if t.steps_per_trace else 0
         trace = np.empty((len(group), n_trace_max, len(TRACE_COLUMNS)))
-        metrics, n_trace = fly(t, batch, trace)
+        rngs = tuple(g["rng"] for g in group) + tuple(np.random.default_rng(0) for _ in range(W - len(group)))
+        metrics, n_trace = fly(t, batch, trace, rngs)  # always W generators: one compiled signature
         results += [result(metrics[i], trace[i, :n_trace[i]] if t.steps_per_trace else None)
                     for i in range(len(group))]
     return results

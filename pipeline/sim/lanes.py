@@ -25,4 +25,8 @@ RADIUS, ALTITUDE, COS_STEP, SIN_STEP, COS, SIN = range(28, 34)
 COS_TILT_LIMIT, ERROR2_LIMIT = range(34, 36)
 # the run's metrics so far; STATUS 0 while it flies, then the code of its divergence; STEPS flown
 SQ_X, SQ_Y, SQ_Z, MAX_ERROR2, MIN_COS_TILT, LAST_ERROR2, FUEL, STATUS, STEPS = range(36, 45)
-ROWS = 45
+# process noise (MODEL.md, noise models): 1 when it is on; the relative level and the absolute sigma
+# (-1: unset) of position, velocity and body rate
+PROCESS, REL_POS, REL_VEL, REL_RATE, ABS_POS, ABS_VEL, ABS_RATE = range(45, 52)
+ROWS = 52
+NOISE = 9  # process-noise normals per step: position, velocity, body rate

@@ -14,6 +14,7 @@ from typing import Any
 from pipeline.sim.codes import CONTROLLER_KINDS, TRAJECTORY_KINDS
 
 ENGINE_GEOMETRIES = ("msl", "custom")
+NOISE_MODELS = ("measurement", "process")
 VECTOR_FIELDS = ("inertia_kg_m2", "inertia_scale")
 MATRIX_FIELDS = ("engine_positions_m", "engine_directions")
 
@@ -70,7 +71,11 @@ class RunParams:
     kd_att: float = _p("controller", 3.6, "roll/pitch rate gain (1/s)")
     kp_yaw: float = _p("controller", 1.0, "yaw angle gain (1/s^2)")
     kd_yaw: float = _p("controller", 2.0, "yaw rate gain (1/s)")
+    ki_xy: float = _p("controller", 0.0, "lateral integral gain (1/s^3; 0 = the paper's PD)")
+    ki_z: float = _p("controller", 0.0, "vertical integral gain (1/s^3; 0 = the paper's PD)")
+    i_limit_m_s2: float = _p("controller", 1.0, "anti-windup: |ki * integral| at most this (m/s^2)")
     # [noise]
+    noise_model: str = _p("noise", "measurement", "measurement (sensors) or process (the flown state)")
     sensor_snr_db: float = _p("noise", math.inf, "SNR of the measured state (dB, inf = none)")
     thruster_snr_db: float = _p("noise", math.inf, "SNR of the thrusters (dB, inf = none)")
     position_sigma_m: float | None = _p("noise", None, "absolute position noise (m), overrides SNR")
@@ -143,7 +148,7 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
             problems.append((name, message))
 
     positive = ("duration_s", "mass_kg", "thrust_max_n", "gravity_m_s2", "isp_s", "engine_radius_m",
-                "mass_scale", "period_s", "radius_m", "tilt_limit_deg", "error_limit_m")
+                "mass_scale", "period_s", "radius_m", "tilt_limit_deg", "error_limit_m", "i_limit_m_s2")
     for name in positive:
         value = getattr(p, name)
         need(_finite(value) and value > 0, name, f"must be a finite number > 0, got {value!r}")
@@ -176,7 +181,7 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
              f"must be below thrust_max_n = {p.thrust_max_n}, got {p.thrust_min_n}")
     need(_finite(p.altitude_m) and p.altitude_m > 0, "altitude_m", "must be > 0 (the ground is z = 0)")
     need(p.tilt_limit_deg < 180 if _finite(p.tilt_limit_deg) else True, "tilt_limit_deg", "must be < 180")
-    for name in ("weight", "kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw"):
+    for name in ("weight", "kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "ki_xy", "ki_z"):
         value = getattr(p, name)
         need(_finite(value) and value >= 0, name, f"must be a finite number >= 0, got {value!r}")
     for name in ("sensor_snr_db", "thruster_snr_db"):
@@ -192,6 +197,8 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
          f"must be one of {', '.join(CONTROLLER_KINDS)}, got {p.controller!r}")
     need(p.trajectory in TRAJECTORY_KINDS, "trajectory",
          f"must be one of {', '.join(TRAJECTORY_KINDS)}, got {p.trajectory!r}")
+    need(p.noise_model in NOISE_MODELS, "noise_model",
+         f"must be one of {', '.join(NOISE_MODELS)}, got {p.noise_model!r}")
     need(p.engine_geometry in ENGINE_GEOMETRIES, "engine_geometry",
          f"must be one of {', '.join(ENGINE_GEOMETRIES)}, got {p.engine_geometry!r}")
     if p.engine_geometry == "custom":

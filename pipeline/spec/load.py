@@ -26,7 +26,14 @@ from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 
 PARAMS = parameter_fields()
 PARAM_TABLES = sorted({f.metadata["table"] for f in PARAMS.values()})
-KIND_ALIASES = {"controller": "controller", "trajectory": "trajectory"}  # [table] kind = ...
+# keys a table writes for a parameter of another name: [controller] kind = ..., [noise] model = ...
+ALIASES = {"controller": ("kind", "controller"), "trajectory": ("kind", "trajectory"), "noise": ("model", "noise_model")}
+
+
+def spec_key_of(table: str, name: str) -> str:
+    """The key under which a parameter stands in its table."""
+    alias = ALIASES.get(table)
+    return alias[0] if alias and alias[1] == name else name
 SNR_DB = "snr_db"  # sets sensor_snr_db and thruster_snr_db
 STUDY_KEYS = {"name", "description", "seed", "replicates", "sampler"}
 TRACE_KEYS = {"hz", "replicates"}
@@ -35,7 +42,7 @@ TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", "correl
               PROVENANCE, *PARAM_TABLES]
 METRICS = [m for m in METRIC_NAMES if m != "status_code"]
 MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
-DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, **MARGIN_REQUIREMENTS}
+DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, "osc_tilt_deg_max": 3.0, **MARGIN_REQUIREMENTS}
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
@@ -139,15 +146,13 @@ def parse_parameter_tables(path: Path, doc: dict[str, Any]) -> dict[str, Any]:
         section = doc.get(table, {})
         if not isinstance(section, dict):
             raise SpecError(path, table, "must be a table")
-        allowed = [n for n, f in PARAMS.items() if f.metadata["table"] == table]
-        if table in KIND_ALIASES:
-            allowed = ["kind" if n == KIND_ALIASES[table] else n for n in allowed]
+        allowed = [spec_key_of(table, n) for n, f in PARAMS.items() if f.metadata["table"] == table]
         if table == "noise":
             allowed.append(SNR_DB)
         for key, value in section.items():
             if key not in allowed:
                 raise SpecError(path, f"{table}.{key}", "unknown key" + suggest(key, allowed))
-            name = KIND_ALIASES[table] if key == "kind" and table in KIND_ALIASES else key
+            name = ALIASES[table][1] if table in ALIASES and key == ALIASES[table][0] else key
             fixed[name] = check_type(path, f"{table}.{key}", name, value)
     return fixed
 
@@ -280,7 +285,7 @@ def table_key(name: str) -> str:
     if name == SNR_DB:
         return f"noise.{SNR_DB}"
     table = PARAMS[name].metadata["table"]
-    return f"{table}.{'kind' if KIND_ALIASES.get(table) == name else name}"
+    return f"{table}.{spec_key_of(table, name)}"
 
 
 def check_one_place(path: Path, fixed: dict[str, Any], sweep: dict[str, list[Any]],
@@ -395,8 +400,7 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
         if value is None or name in varied:
             continue
         table = f.metadata["table"]
-        key = "kind" if KIND_ALIASES.get(table) == name else name
-        doc.setdefault(table, {})[key] = plain(value)
+        doc.setdefault(table, {})[spec_key_of(table, name)] = plain(value)
     if spec.sweep:
         doc["sweep"] = {k: [plain(v) for v in vs] for k, vs in spec.sweep.items()}
     if spec.dispersions:

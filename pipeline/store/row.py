@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 AXES = ("xx", "yy", "zz")
 METRIC_COLUMNS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
-                  "final_err_m")
+                  "final_err_m", "osc_tilt_deg")
 
 
 def parameter_values(params: RunParams | None) -> dict[str, Any]:

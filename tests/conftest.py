@@ -56,3 +56,20 @@ def sorted_rows(store: Path) -> pd.DataFrame:
     """The stored rows in run_id order, without the timing column (the only one that may differ)."""
     rows = pd.read_parquet(store / "runs").drop(columns="wall_s")
     return rows.sort_values("run_id").reset_index(drop=True)
+
+
+def assert_refused(folder: Path, text: str, key: str, allowed: str) -> None:
+    """`pipeline run` of a spec text in ``folder`` exits 2, its one-line message names the key and
+    what is allowed, and nothing is written. ``folder`` must be the working folder."""
+    import contextlib
+    import io
+
+    from pipeline.cli import main
+
+    spec = folder / "bad.toml"
+    spec.write_text(text)
+    with contextlib.redirect_stderr(io.StringIO()) as err:
+        assert main(["run", str(spec)]) == 2
+    message = err.getvalue()
+    assert key in message and allowed in message and "Traceback" not in message, message
+    assert sorted(p.name for p in folder.iterdir()) == ["bad.toml"]

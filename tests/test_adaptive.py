@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from conftest import cli, sorted_rows
+from conftest import assert_refused, cli, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.store.store import Store
@@ -144,14 +144,9 @@ BAD = [
 
 
 @pytest.mark.parametrize("text,key,allowed", BAD, ids=[f"{b[1]}-{i}" for i, b in enumerate(BAD)])
-def test_a_bad_adaptive_design_exits_2_naming_the_key(tmp_path, monkeypatch, capsys, text, key, allowed):
-    spec = tmp_path / "bad.toml"
-    spec.write_text(text)
+def test_a_bad_adaptive_design_exits_2_naming_the_key(tmp_path, monkeypatch, text, key, allowed):
     monkeypatch.chdir(tmp_path)
-    assert main(["run", str(spec)]) == 2
-    err = capsys.readouterr().err
-    assert key in err and allowed in err and "Traceback" not in err, err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+    assert_refused(tmp_path, text, key, allowed)
 
 
 def test_a_failure_of_several_conditions_is_any_of_them_by_relative_margin():

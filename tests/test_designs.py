@@ -15,7 +15,7 @@ from scipy import stats
 from analysis.stats.failure_drivers import by_quintile, failure_drivers
 from analysis.stats.intervals import success_lower_bound, tolerance_bound
 from analysis.stats.sensitivity import sobol_indices
-from conftest import sorted_rows
+from conftest import assert_refused, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
@@ -230,11 +230,6 @@ BAD = [
 
 
 @pytest.mark.parametrize("text,key,allowed", BAD, ids=[b[1] for b in BAD])
-def test_a_bad_design_exits_2_naming_the_key_and_writes_nothing(tmp_path, monkeypatch, capsys, text, key, allowed):
-    spec = tmp_path / "bad.toml"
-    spec.write_text(text)
+def test_a_bad_design_exits_2_naming_the_key_and_writes_nothing(tmp_path, monkeypatch, text, key, allowed):
     monkeypatch.chdir(tmp_path)
-    assert main(["run", str(spec)]) == 2
-    err = capsys.readouterr().err
-    assert key in err and allowed in err and "Traceback" not in err, err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+    assert_refused(tmp_path, text, key, allowed)

@@ -196,11 +196,21 @@ def margins_section(a: Analysis) -> list[str]:
     if not a.boundary.empty:
         b = a.boundary
         agree = b.groupby("controller")["agrees"].mean()
+        agree_osc = b.groupby("controller")["agrees_with_oscillation"].mean()
+        cycling = b[b["predicted_stable"] == False]  # noqa: E712 (a column of bools)
+        cycling = cycling[(cycling["diverged"] < 0.5) & (cycling["oscillating"] >= 0.5)]
         lines += ["### Stability boundary: margins' prediction against the runs", "",
-                  "Per gain cell: all loops predicted stable, and the fraction of runs that diverged. "
-                  "Agreement (predicted stable <=> fewer than half diverged): "
-                  + ", ".join(f"{c} {v:.0%}" for c, v in agree.items()) + ".", "",
-                  md(b[~b["agrees"]]) if (~b["agrees"]).any() else "(every cell agrees)", ""]
+                  "Per gain cell: all loops predicted stable, the fraction of runs that diverged, and the "
+                  "fraction that ended ok but kept oscillating (osc_tilt_deg above its requirement). "
+                  "Agreement of 'predicted stable' with 'fewer than half diverged': "
+                  + ", ".join(f"{c} {v:.0%}" for c, v in agree.items()) + "; with 'fewer than half diverged "
+                  "or oscillate': " + ", ".join(f"{c} {v:.0%}" for c, v in agree_osc.items()) + ". "
+                  f"{len(cycling)} cells are predicted unstable yet end ok in a bounded limit cycle (below); "
+                  "only the oscillation metric and the margins flag them.", "",
+                  md(cycling) if not cycling.empty else "(none)", "",
+                  "Cells where the margins and the runs still disagree:", "",
+                  md(b[~b["agrees_with_oscillation"]]) if (~b["agrees_with_oscillation"]).any()
+                  else "(every cell agrees)", ""]
     return lines
 
 

@@ -90,7 +90,8 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         margins=marg, paired=pairs, table1=t1, table1_notes=notes(t1) if not t1.empty else [],
         drivers=drivers(runs, varied, "controller" if "controller" in cases else None),
         pm_bands=by_band(runs, marg, "pm_deg"), gm_bands=by_band(runs, marg, "gm_db", GM_BANDS),
-        boundary=stability_boundary(runs, marg) if grid else pd.DataFrame(),
+        boundary=stability_boundary(runs, marg, osc_limit=req.get("osc_tilt_deg_max", 3.0)) if grid
+        else pd.DataFrame(),
         failure_drivers=fail,
         quintiles=by_quintile(runs, fail["parameter"].iloc[0], req) if not fail.empty else pd.DataFrame(),
         sensitivity=sobol_indices(runs, cases, design_columns(spec), spec.replicates, spec.seed)

@@ -30,16 +30,21 @@ def by_band(runs: pd.DataFrame, margins: pd.DataFrame, column: str = "pm_deg",
 
 
 def stability_boundary(runs: pd.DataFrame, margins: pd.DataFrame, x: str = "kp_xy", y: str = "kd_xy",
-                       by: str = "controller") -> pd.DataFrame:
-    """Per (by, x, y) cell: is every loop predicted stable, and what fraction of runs diverged."""
+                       by: str = "controller", osc_limit: float = 3.0) -> pd.DataFrame:
+    """Per (by, x, y) cell: is every loop predicted stable, what fraction of runs diverged, and
+    what fraction ended ok but kept oscillating (osc_tilt_deg above ``osc_limit``)."""
     stable = margins.groupby("run_id")["stable"].all().rename("predicted_stable")
     meets = margins.groupby("run_id")["meets_requirement"].all().rename("meets_requirement")
     joined = runs.set_index("run_id").join(stable).join(meets).reset_index()
     keys = [k for k in (by, x, y) if k in joined]
+    osc = joined["osc_tilt_deg"] if "osc_tilt_deg" in joined else pd.Series(0.0, index=joined.index)
+    joined = joined.assign(_oscillates=(joined["status"] == "ok") & (osc > osc_limit))
     out = joined.groupby(keys, sort=True).agg(
         n=("run_id", "size"), predicted_stable=("predicted_stable", "all"),
         meets_requirement=("meets_requirement", "all"),
         diverged=("status", lambda s: float((s == "diverged").mean())),
-        mse_x=("mse_x", "mean")).reset_index()
+        oscillating=("_oscillates", "mean"), mse_x=("mse_x", "mean")).reset_index()
     out["agrees"] = out["predicted_stable"] == (out["diverged"] < 0.5)
+    # the linear verdict against the nonlinear one: unstable <=> most runs diverge or keep oscillating
+    out["agrees_with_oscillation"] = out["predicted_stable"] == (out["diverged"] + out["oscillating"] < 0.5)
     return out

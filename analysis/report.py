@@ -50,6 +50,9 @@ def summary_section(a: Analysis) -> list[str]:
     req = ", ".join(f"{k} = {v:g}" for k, v in a.requirements.items() if not k.startswith(("gm_", "pm_")))
     need = int(s["runs_for_99.73_90"].iloc[0]) if "runs_for_99.73_90" in s else 0
     claims = int(s["claim_99.73_90"].sum()) if "claim_99.73_90" in s else 0
+    sample = ("" if s.get("random_sample", pd.Series([True])).all() else
+              " These runs are an adaptive design's levels or search points, not a random sample: the "
+              "table gives their counts and values; the estimate is in the section below.")
     return ["## Outcomes per case", "",
             f"A run fails when it does not end `ok` or breaks a requirement ({req}). Metric means are over "
             "the runs that ended ok, with 95% Student-t intervals; probabilities carry exact "
@@ -57,8 +60,8 @@ def summary_section(a: Analysis) -> list[str]:
             f"{need} runs without a failure; {claims} of {len(s)} cases make it. A case with no random "
             "input (random = False: no dispersion, no noise) is one experiment: it is run once and its "
             "values carry no interval. The 95/95 upper bound is the order statistic that covers 95% of "
-            "runs with 95% confidence (Wilks; empty below 59 runs; `<metric>_tol_95_95` in summary.csv).",
-            "", md(t), ""]
+            "runs with 95% confidence (Wilks; empty below 59 runs; `<metric>_tol_95_95` in summary.csv)."
+            + sample, "", md(t), ""]
 
 
 def failure_section(a: Analysis) -> list[str]:

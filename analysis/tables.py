@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -75,6 +76,8 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     cases = case_columns(doc)
     req = dict(doc.get("requirements", {}))
     summ = summary(runs, cases, req, doc.get("sweep"))
+    if spec.adaptive:
+        summ = not_a_sample(summ)
     marg = margins_table(runs, req.get("gm_db_min", 6.0), req.get("pm_deg_min", 30.0), jobs)
     controllers = doc.get("sweep", {}).get("controller")
     pairs = in_sweep_order(pd.concat([paired(runs, cases, "controller", m, controllers)
@@ -122,6 +125,15 @@ def adaptive_tables(spec: Spec, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
                          "value": res.value, "status": res.row["status"], "run_id": res.run.run_id, **params,
                          "n_runs": res.n_runs})
     return {**empty, "rare_event" if spec.rare_event else "worst_case": pd.DataFrame(rows)}
+
+
+def not_a_sample(summ: pd.DataFrame) -> pd.DataFrame:
+    """The summary of an adaptive design's runs: its counts and values, without the estimates that
+    would take its levels or search points for a random sample (rare_event.csv or worst_case.csv
+    has the estimate)."""
+    estimates = [c for c in summ if c.endswith(("_lo", "_hi", "_tol_95_95", "_mean", "_std"))
+                 or c in ("p_fail", "p_diverge", "success_lower_95") or c.startswith("claim_")]
+    return summ.assign(**{c: math.nan for c in estimates}, random_sample=False)
 
 
 def stopping_table(spec: Spec, runs: pd.DataFrame) -> pd.DataFrame:

@@ -162,3 +162,32 @@ def test_a_failure_of_several_conditions_is_any_of_them_by_relative_margin():
     one = RareEvent("subset", (("final_err_m", False, 0.2),), 100, 0.1, 5)  # failure below a threshold
     assert in_failure_set({"status": "ok", "final_err_m": 0.1}, one)
     assert not in_failure_set({"status": "ok", "final_err_m": 0.3}, one)
+
+
+def test_a_failure_no_level_reaches_has_no_estimate_but_its_floor(write_spec, tmp_path):
+    spec = write_spec(HOVER.format(seed=1) + '[rare_event]\nfailure = "final_err_m > 1000.0"\n'
+                      "samples_per_level = 20\np0 = 0.1\nmax_levels = 2\n")
+    run_study(spec, tmp_path / "s", **QUIET)
+    e = estimate(tmp_path / "s")
+    assert math.isnan(e["p_fail"]) and e["ci_lo"] == 0.0 and e["ci_hi"] == pytest.approx(0.01)
+    assert pd.read_parquet(tmp_path / "s" / "runs")["level"].max() <= 2  # max_levels after the first
+
+
+def test_a_worst_case_of_any_metric_runs_and_its_summary_is_no_sample(write_spec, tmp_path):
+    spec = write_spec("""
+        [study]
+        name = "worst"
+        [simulation]
+        duration_s = 2.0
+        [dispersions]
+        mass_scale = { dist = "uniform", low = 0.8, high = 1.2 }
+        [worst_case]
+        maximize = "osc_tilt_deg"
+        budget = 12
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    assert main(["status", str(tmp_path / "s")]) == 0
+    assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
+    s = pd.read_csv(tmp_path / "s" / "analysis" / "summary.csv").iloc[0]
+    assert not s["random_sample"] and math.isnan(s["p_fail"]) and s["n"] <= 12
+    assert (tmp_path / "s" / "analysis" / "failure_drivers.csv").exists()  # written, even when empty

@@ -144,7 +144,7 @@ def synthetic(n: int, fail_every: int = 0, seed: int = 0) -> pd.DataFrame:
     return pd.DataFrame({"replicate": np.arange(n), "status": "ok", "mse_z": rng.normal(0.1, 0.01, n),
                          "max_tilt_deg": 10.0,
                          "mse_x": 0.1, "mse_y": 0.1, "sat_frac": 0.0, "fuel_kg": 1.0, "max_err_m": 1.0,
-                         "final_err_m": 1.0}).assign(
+                         "final_err_m": 1.0, "osc_tilt_deg": 0.0}).assign(
         status=lambda d: np.where((d["replicate"] % fail_every == 0) if fail_every else False, "diverged", "ok"))
 
 
@@ -223,9 +223,10 @@ BAD = [
     (HEAD + 'replicates = 4\n' + DISPERSED + '[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 1.0\n',
      "correlation[0].rho", "(-1, 1)"),
     (HEAD + 'replicates = 4\n' + DISPERSED + 'kp_z = { dist = "normal", mean = 0.64, std = 0.01 }\n'
-     '[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 0.9\n'
+     'kd_z = { dist = "normal", mean = 1.44, std = 0.01 }\n'
+     '[[correlation]]\nparams = ["mass_scale", "kd_z"]\nrho = 0.9\n'
      '[[correlation]]\nparams = ["mass_scale", "kp_z"]\nrho = 0.9\n'
-     '[[correlation]]\nparams = ["inertia_scale", "kp_z"]\nrho = -0.9\n', "correlation", "not positive definite"),
+     '[[correlation]]\nparams = ["kd_z", "kp_z"]\nrho = -0.9\n', "correlation", "not positive definite"),
 ]
 
 
@@ -260,3 +261,30 @@ def test_a_killed_stopping_study_resumes_the_same_sequence(write_spec, tmp_path)
     resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
     assert resumed.returncode == 0, resumed.stderr
     pd.testing.assert_frame_equal(sorted_rows(store.root), sorted_rows(tmp_path / "clean"))
+
+
+def test_run_status_and_analyze_judge_a_stopping_study_by_every_requirement(write_spec, tmp_path):
+    """Two-second runs keep oscillating (osc_tilt_deg ~ 10 deg > its default 3 deg requirement):
+    every run fails, so a 90% claim is refuted at once, by run, status and analyze alike."""
+    spec = write_spec(HEAD + "[simulation]\nduration_s = 2.0\n[noise]\nsnr_db = 60.0\n"
+                      '[dispersions]\nmass_scale = { dist = "uniform", low = 0.9, high = 1.1 }\n'
+                      "[stopping]\nbatch = 10\nmax_replicates = 100\nclaim = { reliability = 0.9, confidence = 0.9 }\n")
+    run_study(spec, tmp_path / "s", **QUIET)
+    out = []
+    store_status(tmp_path / "s", say=out.append)
+    assert any("10 replicates judged" in line and "claim refuted" in line for line in out), out
+    assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
+    st = pd.read_csv(tmp_path / "s" / "analysis" / "stopping.csv").iloc[0]
+    assert (st["replicates"], st["claim"]) == (10, "refuted")
+    assert pd.read_csv(tmp_path / "s" / "analysis" / "summary.csv")["n"].sum() == 10
+
+
+def test_sobol_indices_need_two_columns_and_a_vector_takes_one_correlation(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert_refused(tmp_path, HEAD + '[dispersions]\nmass_scale = { dist = "uniform", low = 0.9, high = 1.1 }\n'
+                   "[sensitivity]\nn = 16\n", "sensitivity", "two dispersed columns")
+    (tmp_path / "bad.toml").unlink()
+    assert_refused(tmp_path, HEAD + "replicates = 4\n" + NARROW + 'kp_z = { dist = "normal", mean = 0.64, std = 0.01 }\n'
+                   '[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 0.3\n'
+                   '[[correlation]]\nparams = ["kp_z", "inertia_scale"]\nrho = 0.3\n',
+                   "correlation[1].params", "correlated already")

@@ -112,8 +112,10 @@ def test_disk_margin_grid_finds_the_sharp_peak_of_a_lightly_damped_loop():
 def assert_same_margins(fast: dict, lib: dict, where: str) -> None:
     """The batched margins of a loop against python-control's (compute.loop_margins)."""
     assert fast["stable"] == lib["stable"], where
+    # the delay margin is PM / w_gc: PM's 0.1 deg over w_gc (two crossovers a hair apart may swap)
+    delay_tol = math.radians(0.1) / lib["wgc_rad_s"] if math.isfinite(lib["wgc_rad_s"]) else 1e-4
     for col, tol in (("gm_db", 0.01), ("pm_deg", 0.1), ("wgc_rad_s", 1e-6), ("wpc_rad_s", 1e-6),
-                     ("delay_margin_s", 1e-4), ("disk_margin", 1e-6)):
+                     ("delay_margin_s", delay_tol), ("disk_margin", 1e-6)):
         a, b = fast[col], lib[col]
         if math.isnan(b) or math.isinf(b):
             assert a == b or (math.isnan(a) and math.isnan(b)), (where, col, a, b)
@@ -122,8 +124,8 @@ def assert_same_margins(fast: dict, lib: dict, where: str) -> None:
     a, b = fast["gm_db_control"], lib["gm_db_control"]
     if math.isfinite(b) and b > -100:
         assert a == pytest.approx(b, abs=0.01), (where, "gm_db_control", a, b)
-    else:  # the library's documented pitfall (a round-off gain at z = 1): round-off or inf here too
-        assert a == b or a < -100, (where, "gm_db_control", a, b)
+    else:  # the library's documented pitfall (a round-off gain at z = 1, or inf): the pitfall here too
+        assert a == math.inf or a < -100, (where, "gm_db_control", a, b)
 
 
 def test_batched_margins_agree_with_python_control_over_the_gain_grid():
@@ -141,14 +143,16 @@ def test_batched_margins_agree_with_python_control_over_the_gain_grid():
         assert_same_margins(m, loop_margins(loop), f"plant {i} {name}")
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
-       st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0), st.floats(0.5, 3.0))
-def test_batched_margins_agree_with_python_control_on_drawn_plants(m, jx, jy, jz, kp_xy, kd_xy, kp_z, kd_z):
+       st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0), st.floats(0.5, 3.0),
+       st.sampled_from([0.0, 0.01, 0.05]), st.sampled_from([0.0, 0.05, 0.3]))
+def test_batched_margins_agree_with_python_control_on_drawn_plants(m, jx, jy, jz, kp_xy, kd_xy, kp_z, kd_z,
+                                                                   ki_xy, ki_z):
     from analysis.margins.batched import many_margins
 
     p = {**NOMINAL, "mass_scale": m, "inertia_scale_xx": jx, "inertia_scale_yy": jy, "inertia_scale_zz": jz,
-         "kp_xy": kp_xy, "kd_xy": kd_xy, "kp_z": kp_z, "kd_z": kd_z}
+         "kp_xy": kp_xy, "kd_xy": kd_xy, "kp_z": kp_z, "kd_z": kd_z, "ki_xy": ki_xy, "ki_z": ki_z}
     loops = run_loops(p)
     for (name, loop), fast in zip(loops.items(), many_margins(list(loops.values()))):
         assert_same_margins(fast, loop_margins(loop), name)

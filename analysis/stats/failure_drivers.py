@@ -34,7 +34,7 @@ def failure_drivers(runs: pd.DataFrame, case_cols: list[str], parameters: list[s
             test = stats.ks_2samp(a, b)
             rows.append({**dict(zip(case_cols, key)), "parameter": p, "ks_stat": float(test.statistic),
                          "p_value": float(test.pvalue), "n_fail": len(a), "n_pass": len(b)})
-    out = pd.DataFrame(rows)
+    out = pd.DataFrame(rows, columns=[*case_cols, "parameter", "ks_stat", "p_value", "n_fail", "n_pass"])
     if out.empty:
         return out
     order = case_cols + ["ks_stat"]

@@ -19,8 +19,11 @@ def fails_requirements(runs: pd.DataFrame, requirements: dict[str, float]) -> pd
     failed = runs["status"] != "ok"
     for key, bound in requirements.items():
         metric, _, side = key.rpartition("_")
-        if metric in runs and side in ("max", "min"):
-            failed |= runs[metric] > bound if side == "max" else runs[metric] < bound
+        if side not in ("max", "min") or key in ("gm_db_min", "pm_deg_min"):
+            continue  # the margins' requirements are judged on the margins table
+        if metric not in runs:
+            raise KeyError(f"requirement {key} needs the column {metric!r}, which these runs lack")
+        failed |= runs[metric] > bound if side == "max" else runs[metric] < bound
     return failed
 
 

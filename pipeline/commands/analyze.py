@@ -16,12 +16,15 @@ from pipeline.store.inventory import take_inventory
 from pipeline.store.store import Store, atomic_write_bytes, atomic_write_table
 
 
+ALWAYS = ("summary.csv", "failure_drivers.csv")  # STUDIES.md's files: written even when empty
+
+
 def write_analysis(store: Store, result: Analysis) -> list[Path]:
     """Write every table (CSV) and the margins (Parquet) atomically; return their paths."""
     store.analysis.mkdir(parents=True, exist_ok=True)
     written = []
     for name, df in result.files().items():
-        if not df.empty:
+        if not df.empty or name in ALWAYS:
             path = store.analysis / name
             atomic_write_bytes(path, df.to_csv(index=False).encode())
             written.append(path)

@@ -58,7 +58,8 @@ def fly_group(t: Timing, group: list[tuple[Run, dict]]) -> dict[str, Outcome]:
     except Exception as err:
         if len(group) == 1:
             return {group[0][0].run_id: error(group[0][0], err)}
-        return {k: v for item in group for k, v in fly_group(t, [item]).items()}
+        # alone, each from a fresh preparation: the failed flight has used up its process noise
+        return {k: v for run, _ in group for k, v in fly_group(t, [(run, prepare(run.params, t))]).items()}
     share = (time.perf_counter() - start) / len(group)
     return {run.run_id: (run_row(run, res, "", share), res.trace if run.keep_trace else None)
             for (run, _), res in zip(group, results)}

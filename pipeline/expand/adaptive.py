@@ -175,8 +175,12 @@ def subset(spec: Spec, case: Case, evaluate: Evaluate) -> SubsetResult:
         # max_levels levels did not reach the failure set: p_fail is below p0^max_levels
         return SubsetResult(math.nan, math.nan, r.max_levels, [], count["runs"], 0.0, floor)
     res = algo.getResult()
+    thresholds = list(algo.getThresholdPerStep())
+    if not thresholds or (thresholds[-1] < threshold if above else thresholds[-1] > threshold):
+        # the levels stalled short of the failure set (a bounded metric): no run reached it
+        return SubsetResult(math.nan, math.nan, algo.getStepsNumber(), thresholds, count["runs"], 0.0, floor)
     out = SubsetResult(res.getProbabilityEstimate(), res.getCoefficientOfVariation(), algo.getStepsNumber(),
-                       list(algo.getThresholdPerStep()), count["runs"])
+                       thresholds, count["runs"])
     out.ci_lo, out.ci_hi = subset_interval(out, r.samples_per_level)
     return out
 

@@ -22,6 +22,7 @@ from analysis.stats.intervals import (mean_interval, proportion_interval, succes
 from analysis.stats.summary import fails_requirements
 from pipeline.expand.runs import cases, expand
 from pipeline.spec.load import Spec
+from pipeline.store.row import METRIC_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -95,8 +96,8 @@ def judged(states: dict[str, CaseState]) -> dict[str, int]:
     return {k: s.judged for k, s in states.items()}
 
 
-STATE_COLUMNS = ["run_id", "code_version", "case_id", "replicate", "status", "mse_x", "mse_y", "mse_z",
-                 "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m", "final_err_m"]
+# what a design's decisions read of a row: its identity, outcome and every metric
+STATE_COLUMNS = ["run_id", "code_version", "case_id", "replicate", "status", "t_end_s", *METRIC_COLUMNS]
 
 
 def run_ids_within(spec: Spec, per_case: dict[str, int]) -> set[str]:

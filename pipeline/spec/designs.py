@@ -149,6 +149,11 @@ def parse_correlations(path: Path, doc: dict[str, Any], dispersions: tuple[Dispe
             raise SpecError(path, f"{key}.rho", f"must be a number in (-1, 1), got {rho!r}")
         if any({c.a, c.b} == set(params) for c in out):
             raise SpecError(path, f"{key}.params", f"{params} are correlated twice")
+        vectors = {d.name for d in dispersions if d.width == 3}
+        for p in set(params) & vectors:
+            if any(p in (c.a, c.b) for c in out):
+                raise SpecError(path, f"{key}.params", f"{p!r} is a per-axis vector correlated already; it takes "
+                                                       "one correlation (its axes' own follow from it)")
         out.append(Correlation(params[0], params[1], float(rho)))
     if out:
         try:
@@ -229,12 +234,16 @@ def parse_sensitivity(path: Path, doc: dict[str, Any], dispersions: tuple[Disper
     n = whole(path, "sensitivity.n", t.get("n"))
     if not dispersions:
         raise SpecError(path, "sensitivity", "needs [dispersions]: the parameters whose influence it measures")
+    if len(columns(dispersions)) < 2:
+        raise SpecError(path, "sensitivity", "needs two dispersed columns at least (one parameter explains all "
+                                             "of its own variance)")
     return Sensitivity(method, n)
 
 
 def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...],
                      metrics: list[str]) -> RareEvent | None:
-    """[rare_event]: method, failure = "metric > threshold", samples_per_level, p0, max_levels."""
+    """[rare_event]: method, failure = "metric > threshold", samples_per_level, p0, and max_levels
+    conditional levels after the first at the most (an estimate no smaller than p0^max_levels)."""
     from pipeline.spec.load import suggest
 
     t = table_of(path, doc, "rare_event", RARE_EVENT_KEYS)

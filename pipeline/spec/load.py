@@ -373,8 +373,8 @@ def load_spec(path: str | Path) -> Spec:
         replicates = stopping.max_replicates
     elif sensitivity:
         replicates = sensitivity.n * (len(columns(parsed)) + 2)
-    elif rare:
-        replicates = rare.samples_per_level * rare.max_levels
+    elif rare:  # the first level, and at most max_levels conditional ones (p_fail >= p0^max_levels)
+        replicates = rare.samples_per_level * (rare.max_levels + 1)
     elif worst:
         replicates = worst.budget
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,

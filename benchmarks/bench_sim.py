@@ -84,9 +84,21 @@ FLOOR_ARGS = (2000.0, 1500.0, 1500.0, 2250.0, 3.711, 10.0, -5.0, 7867.0, 1.0, -2
 
 
 def floor_seconds(steps: int, dt: float, repeats: int = 7) -> float:
-    """Fastest time of the floor loop over ``steps`` steps."""
+    """Fastest time of the floor loop over ``steps`` steps (bench_pipeline.py's floor)."""
     floor_rk4(10, dt, *FLOOR_ARGS)
     return best(lambda: floor_rk4(steps, dt, *FLOOR_ARGS), repeats)
+
+
+def interleaved(calls: list, repeats: int) -> list[float]:
+    """The fastest wall time of each call, the calls taken in turn ``repeats`` times, so that a
+    passing load on the machine weighs on all of them alike."""
+    times = [[] for _ in calls]
+    for _ in range(repeats):
+        for i, call in enumerate(calls):
+            t = time.perf_counter()
+            call()
+            times[i].append(time.perf_counter() - t)
+    return [min(t) for t in times]
 
 
 def best(call, repeats: int) -> float:
@@ -113,20 +125,21 @@ def main() -> None:
         warm = fresh_process_seconds(cache)
     print(f"fresh process, import + first run: cold cache {cold:.1f} s (compile), cached {warm:.2f} s")
 
-    floor = floor_seconds(500_000, 2e-4)
-    print(f"\nfloor: bare straight-line RK4, 500,000 steps: {floor:.4f} s")
-    print(f"{'controller':20} {'noise':>6} {'alone s':>8} {'ratio':>6} {'batch s/run':>12} {'ratio':>6}"
-          f"   target alone <= {TARGET_ALONE}")
+    floor_rk4(10, 2e-4, *FLOOR_ARGS)
+    print("\nfloor: bare straight-line RK4, 500,000 steps, timed in turn with each line (best of 7)")
+    print(f"{'controller':20} {'noise':>6} {'floor s':>8} {'alone s':>8} {'ratio':>6} {'batch s/run':>12} "
+          f"{'ratio':>6}   target alone <= {TARGET_ALONE}")
     for controller in CONTROLLERS:
         for snr in (math.inf, 60.0):
             runs = [RunParams(controller=controller, sensor_snr_db=snr, thruster_snr_db=snr, seed=s)
                     for s in range(W)]
             simulate(runs[0])
-            alone = best(lambda: simulate(runs[0]), 7)
-            batch = best(lambda: simulate_batch(runs), 3) / W
+            floor, alone, batch = interleaved([lambda: floor_rk4(500_000, 2e-4, *FLOOR_ARGS),
+                                               lambda: simulate(runs[0]), lambda: simulate_batch(runs)], 7)
+            batch /= W
             flag = "" if alone / floor <= TARGET_ALONE else "  OVER TARGET"
-            print(f"{controller:20} {'on' if snr < math.inf else 'off':>6} {alone:8.4f} {alone / floor:6.2f} "
-                  f"{batch:12.4f} {batch / floor:6.2f}{flag}")
+            print(f"{controller:20} {'on' if snr < math.inf else 'off':>6} {floor:8.4f} {alone:8.4f} "
+                  f"{alone / floor:6.2f} {batch:12.4f} {batch / floor:6.2f}{flag}")
 
     print("\nMSE against dynamics rate (noise-free circle); relative change from 5000 Hz")
     for controller in CONTROLLERS:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -50,6 +51,25 @@ def cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess
     """Run `pipeline ARGS` in a new interpreter."""
     return subprocess.run([sys.executable, "-m", "pipeline.cli", *args], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout)
+
+
+def start_run(spec: Path, store: Path) -> subprocess.Popen:
+    """`pipeline run` in its own process group, as a terminal runs it."""
+    return subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store),
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+def kill_after_chunks(spec: Path, store, chunks: int, timeout: float = 120) -> None:
+    """Start `pipeline run`, SIGKILL it once ``chunks`` chunks are stored (a store.Store)."""
+    proc = start_run(spec, store.root)
+    end = time.monotonic() + timeout
+    while len(store.part_files()) < chunks:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < end, f"{chunks} chunks not written in time"
+        time.sleep(0.02)
+    proc.kill()
+    proc.wait()
 
 
 def sorted_rows(store: Path) -> pd.DataFrame:

@@ -7,16 +7,12 @@ probability 2 Q(c Kp_z / (g sigma)).
 """
 
 import math
-import signal
-import subprocess
-import sys
-import time
 
 import pandas as pd
 import pytest
 from scipy import stats
 
-from conftest import assert_refused, cli, sorted_rows
+from conftest import assert_refused, cli, kill_after_chunks, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.store.store import Store
@@ -84,14 +80,7 @@ def test_the_same_estimate_at_any_jobs_and_after_a_kill(write_spec, tmp_path):
     run_study(spec, tmp_path / "two", jobs=2, **QUIET)
     pd.testing.assert_frame_equal(sorted_rows(tmp_path / "one"), sorted_rows(tmp_path / "two"))
     store = Store(tmp_path / "killed")
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store.root),
-                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    end = time.monotonic() + 120
-    while len(store.part_files()) < 3:  # a level or so stored
-        assert proc.poll() is None and time.monotonic() < end
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    kill_after_chunks(spec, store, 3)  # a level or so stored
     assert 0 < len(pd.read_parquet(store.runs)) < len(sorted_rows(tmp_path / "one"))
     resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
     assert resumed.returncode == 0, resumed.stderr

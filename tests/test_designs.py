@@ -15,13 +15,14 @@ from scipy import stats
 from analysis.stats.failure_drivers import by_quintile, failure_drivers
 from analysis.stats.intervals import success_lower_bound, tolerance_bound
 from analysis.stats.sensitivity import sobol_indices
-from conftest import assert_refused, sorted_rows
+from conftest import assert_refused, cli, kill_after_chunks, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
 from pipeline.expand.runs import cases, expand
 from pipeline.expand.stopping import case_states
 from pipeline.spec import load_spec
+from pipeline.store.store import Store
 
 QUIET = {"quiet": True, "say": lambda s: None}
 HEAD = '[study]\nname = "d"\nseed = 7\n'
@@ -237,26 +238,11 @@ def test_a_bad_design_exits_2_naming_the_key_and_writes_nothing(tmp_path, monkey
 
 
 def test_a_killed_stopping_study_resumes_the_same_sequence(write_spec, tmp_path):
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    from conftest import cli
-    from pipeline.store.store import Store
-
     spec = stopping_spec(write_spec, "batch = 40\nmax_replicates = 400\nmean_halfwidth = { mse_z = 0.0004 }",
                          "[requirements]\nmse_z_max = 1.0\n")
     run_study(spec, tmp_path / "clean", **QUIET)
     store = Store(tmp_path / "killed")
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store.root),
-                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    end = time.monotonic() + 120
-    while len(store.part_files()) < 2:  # a round or two stored
-        assert proc.poll() is None and time.monotonic() < end
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    kill_after_chunks(spec, store, 2)  # a round or two stored
     assert 0 < len(pd.read_parquet(store.runs)) < len(sorted_rows(tmp_path / "clean"))
     resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
     assert resumed.returncode == 0, resumed.stderr

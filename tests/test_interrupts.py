@@ -3,7 +3,6 @@
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -11,18 +10,11 @@ import pandas as pd
 import psutil
 import pytest
 
-from conftest import TINY, cli, sorted_rows
+from conftest import TINY, cli, sorted_rows, start_run
 from pipeline.commands.run import run_study
 from pipeline.store.store import Store
 
 RUNS = 4 * 400  # enough for several chunks of 500 rows
-
-
-def start(spec: Path, store: Path) -> subprocess.Popen:
-    """`pipeline run` in its own process group, as a terminal runs it."""
-    return subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store),
-                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
 
 
 def assert_no_worker_outlives(workers: list[psutil.Process], timeout: float = 10.0) -> None:
@@ -33,7 +25,7 @@ def assert_no_worker_outlives(workers: list[psutil.Process], timeout: float = 10
 def start_until_first_chunk(spec: Path, store: Store, timeout: float = 120
                             ) -> tuple[subprocess.Popen, list[psutil.Process]]:
     """Start `pipeline run`, wait until it has written a chunk; return it and its workers."""
-    proc = start(spec, store.root)
+    proc = start_run(spec, store.root)
     end = time.monotonic() + timeout
     while not store.part_files():
         assert proc.poll() is None, proc.communicate()

@@ -47,3 +47,26 @@ def test_the_notebook_api_gives_the_store_and_its_tables(tiny_spec, tmp_path):
     table = analysis.summary(runs, ["controller", "snr_db"], {"mse_z_max": 1.0})
     assert len(table) == 4 and (table["n"] == 2).all()
     assert len(analysis.margins_table(runs, jobs=1)) == 8 * 6
+
+
+def test_a_swept_vector_is_analyzed_per_value(write_spec, tmp_path):
+    """`inertia_scale = [1.0, 0.7]` (each value the three axes alike) once crashed analyze: the store
+    splits the vector into _xx/_yy/_zz columns, and the summary must group by those."""
+    spec = write_spec("""
+        [study]
+        name = "vector"
+        seed = 3
+        replicates = 2
+        [simulation]
+        duration_s = 1.0
+        [sweep]
+        inertia_scale = [1.0, 0.7]
+        [dispersions]
+        mass_scale = { dist = "uniform", low = 0.9, high = 1.1 }
+        """)
+    store = tmp_path / "s"
+    run_study(spec, store, quiet=True, say=lambda s: None)
+    assert main(["analyze", str(store), "--jobs", "1"]) == 0
+    summary = pd.read_csv(store / "analysis" / "summary.csv")
+    assert sorted(summary["inertia_scale_yy"]) == [0.7, 1.0] and (summary["n"] == 2).all()
+    assert (summary["inertia_scale_xx"] == summary["inertia_scale_zz"]).all()

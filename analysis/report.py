@@ -223,8 +223,7 @@ def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:
     lines = [f"# Study `{a.name}`", "",
              f"{len(a.runs)} runs in {len(s)} cases; {int(s['n_ok'].sum())} ok, {int(s['n_diverged'].sum())} "
              f"diverged, {int(s['n_error'].sum())} errors. Swept: {', '.join(a.case_cols) or 'nothing'}. "
-             "Tables are also in this folder as CSV (summary.csv, paired.csv, table1.csv, drivers.csv, "
-             "failure_drivers.csv, sensitivity.csv, stopping.csv, rare_event.csv, worst_case.csv, margins_by_*.csv) "
+             f"Tables are also in this folder: {', '.join(sorted(f.name for f in folder.glob('*.csv')))} "
              "and margins.parquet.", ""]
     for section in (summary_section, stopping_section, table1_section, paired_section, drivers_section,
                     failure_section, sensitivity_section, rare_event_section, worst_case_section, margins_section):

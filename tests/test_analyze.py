@@ -25,6 +25,9 @@ def test_analyze_and_report_write_the_contracted_outputs(tiny_spec, tmp_path, ca
 
     assert main(["report", str(store), "--jobs", "1"]) == 0
     report = (store / "analysis" / "report.md").read_text()
+    listed = report.split("Tables are also in this folder: ")[1].split(" and margins.parquet")[0].split(", ")
+    assert listed == sorted(f.name for f in (store / "analysis").glob("*.csv")) and "summary.csv" in listed
+    assert "sensitivity.csv" not in listed  # no [sensitivity] design: not written, not named
     for heading in ("## Outcomes per case", "## Paired comparisons", "## Linearised stability margins",
                     "### Margins against outcomes"):
         assert heading in report

@@ -48,6 +48,16 @@ def parser() -> argparse.ArgumentParser:
         an.add_argument("store", metavar="STORE")
         an.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
 
+    cs = sub.add_parser("check-step", help="how far the metrics move at a coarser dynamics rate",
+                        description="Fly K sampled runs of SPEC at its dynamics rate and at 1/2, 1/5 and 1/10 "
+                                    "of it; print each metric's largest relative change and name the coarsest "
+                                    "rate within the tolerance. Stores nothing.")
+    cs.add_argument("spec", metavar="SPEC")
+    cs.add_argument("--sample", type=positive, default=8, metavar="K", help="runs to sample (default 8)")
+    cs.add_argument("--tolerance", type=positive_float, default=1e-4, metavar="T",
+                    help="largest relative change allowed on every metric (default 1e-4)")
+    cs.add_argument("--jobs", type=positive, default=2, metavar="N", help="worker processes (default 2)")
+
     rp = sub.add_parser("replay", help="re-simulate one run, check it, keep its trace",
                         description="Fly RUN_ID of STORE again, check its metrics bit for bit against the "
                                     "stored row and write its trace to STORE/traces/.")
@@ -66,6 +76,17 @@ def positive(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (for --tolerance)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (0.0 < value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be > 0 and finite, got {text}")
     return value
 
 
@@ -102,6 +123,11 @@ def dispatch(args: argparse.Namespace) -> int:
         from pipeline.commands.report import report_store
 
         report_store(args.store, args.jobs)
+        return 0
+    if args.command == "check-step":
+        from pipeline.commands.check_step import check_step
+
+        check_step(args.spec, args.sample, args.tolerance, args.jobs)
         return 0
     from pipeline.commands.replay import replay_run
 

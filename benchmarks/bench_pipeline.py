@@ -7,13 +7,15 @@ Run by hand:
 Prints: a whole 240-run `pipeline run --jobs 2` against the floor loop of
 bench_sim.py, run in this process (target <= 0.8); overhead per run (expand +
 dispatch + store) against compute; 1-job vs 2-job throughput with warm workers
-(target >= 1.8x) and the one-off start-up; the parent's memory through a
-10,000-run study (flat = no growth); and the wall time of studies/snr.toml.
+(target >= 1.8x) and the one-off start-up; the parent's memory
+through 60,000 runs (flat once the first batches are in flight); and the wall time of studies/snr.toml.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import os
 import subprocess
 import sys
 import tempfile
@@ -21,14 +23,17 @@ import threading
 import time
 from pathlib import Path
 
-import pandas as pd
-import psutil
+from pipeline.cli import ARROW_POOL
 
-from bench_sim import floor_seconds
-from pipeline.commands.run import run_study
+os.environ.setdefault(*ARROW_POOL)  # as `pipeline` sets it, before pyarrow loads
 
-from pipeline.expand.runs import expand
-from pipeline.spec import load_spec
+import pandas as pd  # noqa: E402
+import psutil  # noqa: E402
+
+from bench_sim import FLOOR_ARGS, floor_rk4, floor_seconds  # noqa: E402
+from pipeline.commands.run import run_study  # noqa: E402
+from pipeline.expand.runs import expand  # noqa: E402
+from pipeline.spec import load_spec  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = """
@@ -91,6 +96,25 @@ def in_process_wall(spec: Path, store: Path, jobs: int) -> float:
     return time.perf_counter() - t
 
 
+def floor_loops(n: int) -> float:
+    """In a worker process: seconds of ``n`` floor loops of 500,000 steps (compiled first)."""
+    floor_rk4(10, 2e-4, *FLOOR_ARGS)
+    t = time.perf_counter()
+    for _ in range(n):
+        floor_rk4(500_000, 2e-4, *FLOOR_ARGS)
+    return time.perf_counter() - t
+
+
+def floor_scaling(n: int = 40, repeats: int = 3) -> float:
+    """Throughput of the floor loop in two processes at once over one (best of ``repeats``): what two
+    cores of this machine give a compute-bound loop that shares nothing."""
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        pool.map(floor_loops, [1, 1])
+        one = min(pool.apply(floor_loops, (n,)) for _ in range(repeats))
+        two = min(max(pool.map(floor_loops, [n, n])) for _ in range(repeats))
+    return 2 * one / two
+
+
 def speedup(folder: Path) -> None:
     """Steady-state throughput of 2 warm workers over 1, and the one-off start-up of a fresh process."""
     warm = spec_file(folder, 2, 1.0)
@@ -100,8 +124,10 @@ def speedup(folder: Path) -> None:
     for jobs in (1, 2):
         in_process_wall(warm, folder / f"warm{jobs}", jobs)
         rates[jobs] = n / in_process_wall(spec, folder / f"jobs{jobs}", jobs)
+    ceiling = floor_scaling()
     print(f"throughput ({n} runs of 100 s, warm workers): 1 job {rates[1]:.2f} runs/s, "
-          f"2 jobs {rates[2]:.2f} runs/s -> {rates[2] / rates[1]:.2f}x (target >= 1.8x)")
+          f"2 jobs {rates[2]:.2f} runs/s -> {rates[2] / rates[1]:.2f}x (target >= 1.8x); the floor loop "
+          f"itself scales {ceiling:.2f}x from one process to two on this machine (the ceiling)")
     cold = timed_run(warm, folder / "cold", 2)
     print(f"one-off start-up: a fresh `pipeline run` of 12 one-second runs takes {cold:.1f} s "
           "(interpreter, imports, two workers loading the compiled kernel)")
@@ -120,24 +146,46 @@ def study_ratio(folder: Path) -> None:
           "(target <= 0.8)")
 
 
-def memory(folder: Path) -> None:
-    """Resident memory of the parent, sampled through a 10,000-run study of 1 s runs."""
-    spec = spec_file(folder, 1667, 1.0)
-    process, samples, done = psutil.Process(), [], threading.Event()
+def memory_while_running(spec: Path, store: Path) -> tuple[list[float], float]:
+    """The parent's resident MB sampled while the runs execute, and its MB after the summary."""
+    import pipeline.commands.run as run_command
+
+    process, samples, running, stop = psutil.Process(), [], threading.Event(), threading.Event()
+    execute = run_command.execute
+
+    def watched(*args, **kwargs):
+        running.set()
+        try:
+            return execute(*args, **kwargs)
+        finally:
+            running.clear()
 
     def sample() -> None:
-        while not done.is_set():
-            samples.append(process.memory_info().rss / 2**20)
-            time.sleep(0.2)
+        while not stop.is_set():
+            if running.is_set():
+                samples.append(process.memory_info().rss / 2**20)
+            time.sleep(0.1)
 
     thread = threading.Thread(target=sample)
     thread.start()
-    in_process_wall(spec, folder / "memory", 2)
-    done.set()
-    thread.join()
-    at = {f: samples[int(f * (len(samples) - 1))] for f in (0.2, 0.5, 1.0)}
-    print("parent memory through 10,002 runs: " + ", ".join(f"{int(f * 100)}% {mb:.0f} MB" for f, mb in at.items())
-          + f" -> growth from 20% to the end {at[1.0] - at[0.2]:+.0f} MB (flat = 0)")
+    run_command.execute = watched
+    try:
+        in_process_wall(spec, store, 2)
+    finally:
+        run_command.execute = execute
+        stop.set()
+        thread.join()
+    return samples, process.memory_info().rss / 2**20
+
+
+def memory(folder: Path) -> None:
+    """The parent's memory through the execution of 60,000 runs of 1 s: it fills while the first
+    batches are in flight, then must stay flat (the summary after the runs reads every row)."""
+    samples, after = memory_while_running(spec_file(folder, 10_000, 1.0), folder / "memory")
+    at = {f: samples[int(f * (len(samples) - 1))] for f in (0.0, 0.25, 0.5, 0.75, 1.0)}
+    print("parent memory through 60,000 runs: " + ", ".join(f"{int(f * 100)}% {mb:.0f} MB" for f, mb in at.items())
+          + f"; peak {max(samples):.0f} MB -> growth from 25% to the end {at[1.0] - at[0.25]:+.0f} MB (flat = 0); "
+          f"{after:.0f} MB after the summary of the 60,000 rows")
 
 
 def snr_wall(folder: Path) -> None:

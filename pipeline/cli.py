@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 
@@ -134,9 +135,15 @@ def dispatch(args: argparse.Namespace) -> int:
     return 0 if replay_run(args.store, args.run_id, args.hz) else 1
 
 
+ARROW_POOL = ("ARROW_DEFAULT_MEMORY_POOL", "system")  # read when pyarrow is first imported
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `pipeline` script."""
     signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `pipeline ... | head` ends quietly
+    # Arrow's default mimalloc pool keeps what a long study's chunks once used (the parent's peak
+    # grew ~2.5 kB per run through 60,000 runs); the system allocator gives it back
+    os.environ.setdefault(*ARROW_POOL)
     args = parser().parse_args(argv)
     try:
         return dispatch(args)

@@ -93,14 +93,24 @@ def stopping_section(a: Analysis) -> list[str]:
 
 
 def rare_event_section(a: Analysis) -> list[str]:
-    """Subset simulation's failure probability per case, with its levels' thresholds."""
+    """The failure probability per case, with the levels' thresholds (subset simulation) or the
+    design point (importance sampling)."""
     t = a.rare_event
     if t.empty:
         return []
     shown = t.copy()
     shown["P(fail) [95%]"] = with_interval(t, "p_fail", "ci_lo", "ci_hi", "p")
-    cols = [c for c in a.case_cols if c in shown] + ["failure", "P(fail) [95%]", "cov", "levels", "n_runs",
-                                                     "thresholds"]
+    cases = [c for c in a.case_cols if c in shown]
+    if t["method"].iloc[0] == "importance":
+        cols = cases + ["failure", "P(fail) [95%]", "cov", "n_runs", "design_point", "beta", "note"]
+        return ["## Rare event (importance sampling around FORM's design point, OpenTURNS)", "",
+                "Level 0 searches the failure set's most likely point (Cobyla, noise fixed); level 1 draws "
+                "runs from a unit normal around it in the standard space, each with its own noise, and "
+                "weighs them by the true density. beta is the design point's distance from the nominal in "
+                "standard deviations. The interval is the normal one of the weighted mean. One design "
+                "point: a failure set of separate regions is underestimated (subset simulation has no such "
+                "limit).", "", md(shown[cols]), ""]
+    cols = cases + ["failure", "P(fail) [95%]", "cov", "levels", "n_runs", "thresholds", "note"]
     return ["## Rare event (subset simulation, OpenTURNS)", "",
             "Each level keeps the p0 fraction of runs nearest to failure and grows Markov chains from them; "
             "the thresholds are the metric values each level conditioned on, ending at the failure "

@@ -17,7 +17,8 @@ from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired
 from analysis.stats.summary import in_sweep_order, summary
 from analysis.stats.table1 import notes, table1
-from pipeline.expand.adaptive import in_failure_set, progress, stored_rows
+from pipeline.expand.adaptive import progress, stored_rows
+from pipeline.expand.rare_event import in_failure_set
 from pipeline.expand.runs import cases as cases_of
 from pipeline.expand.stopping import case_states
 from pipeline.sim.params import VECTOR_FIELDS
@@ -114,10 +115,12 @@ def adaptive_tables(spec: Spec, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
     rows = []
     for case_id, res in done.items():
         if spec.rare_event:
-            rows.append({**labels[case_id], "failure": spec.rare_event.describe() + " or not ok",
-                         "p_fail": res.p_fail, "cov": res.cov,
+            rows.append({**labels[case_id], "method": spec.rare_event.method,
+                         "failure": spec.rare_event.describe() + " or not ok", "p_fail": res.p_fail, "cov": res.cov,
                          "ci_lo": res.ci_lo, "ci_hi": res.ci_hi, "levels": res.levels, "n_runs": res.n_runs,
-                         "thresholds": " ".join(f"{t:.4g}" for t in res.thresholds)})
+                         "thresholds": " ".join(f"{t:.4g}" for t in res.thresholds),
+                         "design_point": " ".join(f"{k}={v:.4g}" for k, v in res.design_point.items()),
+                         "beta": res.beta, "note": res.note})
         else:
             w = spec.worst_case
             params = {c: res.row.get(c) for c in design_columns(spec)}

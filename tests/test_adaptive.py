@@ -1,9 +1,11 @@
-"""Rare events and worst cases: subset simulation against a closed form and crude Monte Carlo,
-determinism at any worker count and after a kill, and a worst-case search that finds the vertex.
+"""Rare events and worst cases: subset simulation and importance sampling against a closed form
+and crude Monte Carlo, determinism at any worker count and after a kill, and a worst-case search
+that finds the vertex.
 
 The analytic case: hovering with a PD law, a mass scale s settles exactly g |s - 1| / Kp_z from
 the target (tests/test_simulate.py), so with s ~ N(1, sigma) the failure final_err_m > c has
-probability 2 Q(c Kp_z / (g sigma)).
+probability 2 Q(c Kp_z / (g sigma)); so has it with s ~ N(1, sigma) truncated to s >= 1, whose
+failure set is the one tail that importance sampling around one design point covers.
 """
 
 import math
@@ -88,6 +90,48 @@ def test_the_same_estimate_at_any_jobs_and_after_a_kill(write_spec, tmp_path):
     assert estimate(store.root)["p_fail"] == estimate(tmp_path / "one")["p_fail"]
 
 
+ONE_SIDED = HOVER.replace('{{{{ dist = "normal", mean = 1.0, std = {SIGMA} }}}}'.format(SIGMA=SIGMA),
+                         f'{{{{ dist = "truncnorm", mean = 1.0, std = {SIGMA}, low = 1.0, high = 1.5 }}}}\n'
+                         'inertia_scale = {{ dist = "uniform", low = 0.9, high = 1.1 }}')
+
+
+def importance_spec(write_spec, p: float, samples: int = 1000, budget: int = 100, seed: int = 2):
+    return write_spec(ONE_SIDED.format(seed=seed) + f'[rare_event]\nmethod = "importance"\nfailure = '
+                      f'"final_err_m > {threshold(p):.6f}"\nsamples = {samples}\nsearch_budget = {budget}\n', "is")
+
+
+@pytest.mark.parametrize("p", [1e-5, 0.05])
+def test_importance_sampling_finds_a_one_sided_tail_with_its_interval_holding_the_truth(write_spec, tmp_path, p):
+    run_study(importance_spec(write_spec, p), tmp_path / "s", **QUIET)
+    e = estimate(tmp_path / "s")
+    assert e["method"] == "importance" and 0.5 * p <= e["p_fail"] <= 2 * p
+    assert e["ci_lo"] <= p <= e["ci_hi"] and e["cov"] < 0.1
+    # the design point: the tail's edge, s - 1 = c Kp_z / g (beta standard deviations of the
+    # truncated normal's own standard space); the inertia has no say in a settled hover
+    assert float(e["design_point"].split()[0].split("=")[1]) == pytest.approx(1 + threshold(p) * KP_Z / G, abs=2e-3)
+    assert e["beta"] == pytest.approx(stats.norm.isf(p), abs=0.02)
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    search, samples = rows[rows["level"] == 0], rows[rows["level"] == 1]
+    assert len(rows) == e["n_runs"] and len(search) <= 100 and len(samples) == 1000
+    assert search["seed"].nunique() == 1 and samples["seed"].nunique() == 1000  # noise fixed, then each its own
+
+
+def test_importance_sampling_is_the_same_at_any_jobs(write_spec, tmp_path):
+    spec = importance_spec(write_spec, 1e-3, samples=100, budget=100, seed=6)
+    run_study(spec, tmp_path / "one", jobs=1, **QUIET)
+    run_study(spec, tmp_path / "two", jobs=2, **QUIET)
+    pd.testing.assert_frame_equal(sorted_rows(tmp_path / "one"), sorted_rows(tmp_path / "two"))
+    one = estimate(tmp_path / "one")
+    assert one["p_fail"] == estimate(tmp_path / "two")["p_fail"] and 0.5e-3 <= one["p_fail"] <= 2e-3
+
+
+def test_a_design_point_search_out_of_budget_gives_no_estimate_and_says_so(write_spec, tmp_path):
+    run_study(importance_spec(write_spec, 1e-3, samples=100, budget=10), tmp_path / "s", **QUIET)
+    e = estimate(tmp_path / "s")
+    assert math.isnan(e["p_fail"]) and "did not reach the failure set's edge in search_budget = 10" in e["note"]
+    assert len(pd.read_parquet(tmp_path / "s" / "runs")) <= 10  # the search's runs, no samples
+
+
 def test_a_worst_case_search_finds_the_vertex_within_its_budget_and_replays(write_spec, tmp_path):
     spec = write_spec("""
         [study]
@@ -124,6 +168,14 @@ BAD = [
     (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nsamples_per_level = 1000\np0 = 0.3\n', "rare_event.p0",
      "whole chains"),
     (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nmethod = "crude"\n', "rare_event.method", "subset"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nmethod = "importance"\nsamples = 105\n', "rare_event.samples",
+     "multiple of 10"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nmethod = "importance"\nsearch_budget = 5\n',
+     "rare_event.search_budget", ">= 10"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nmethod = "importance"\np0 = 0.1\n', "rare_event.p0",
+     "belongs to method = subset"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nsamples = 100\n', "rare_event.samples",
+     "belongs to method = importance"),
     (HEAD + '[worst_case]\nmaximize = "mse_z"\nminimize = "fuel_kg"\nbudget = 100\n', "worst_case", "one of"),
     (HEAD + '[worst_case]\nmaximize = "mse_z"\nbudget = 5\n', "worst_case.budget", ">= 10"),
     ('[study]\nname = "bad"\n[worst_case]\nmaximize = "mse_z"\nbudget = 50\n', "worst_case", "needs [dispersions]"),
@@ -139,7 +191,7 @@ def test_a_bad_adaptive_design_exits_2_naming_the_key(tmp_path, monkeypatch, tex
 
 
 def test_a_failure_of_several_conditions_is_any_of_them_by_relative_margin():
-    from pipeline.expand.adaptive import in_failure_set, limit_value
+    from pipeline.expand.rare_event import in_failure_set, limit_value
     from pipeline.spec.designs import RareEvent
 
     r = RareEvent("subset", (("mse_z", True, 1.0), ("max_tilt_deg", True, 30.0)), 100, 0.1, 5)

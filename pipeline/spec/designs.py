@@ -25,8 +25,10 @@ STOPPING_KEYS = ("batch", "max_replicates", "p_fail_halfwidth", "mean_halfwidth"
 CLAIM_KEYS = ("reliability", "confidence")
 SENSITIVITY_KEYS = ("method", "n")
 SENSITIVITY_METHODS = ("sobol",)
-RARE_EVENT_KEYS = ("method", "failure", "samples_per_level", "p0", "max_levels")
-RARE_EVENT_METHODS = ("subset",)
+SUBSET_KEYS = ("samples_per_level", "p0", "max_levels")
+IMPORTANCE_KEYS = ("samples", "search_budget")
+RARE_EVENT_KEYS = ("method", "failure", *SUBSET_KEYS, *IMPORTANCE_KEYS)
+RARE_EVENT_METHODS = ("subset", "importance")
 WORST_CASE_KEYS = ("maximize", "minimize", "budget")
 FAILURE = re.compile(r"^\s*([a-z_]+)\s*([<>])\s*([-+0-9.eE]+)\s*$")
 
@@ -61,14 +63,29 @@ class Sensitivity:
 
 @dataclass(frozen=True)
 class RareEvent:
-    """A small failure probability by subset simulation. Failure: any of the conditions
-    (metric, above, threshold), ``metric > threshold`` when above, or a run that did not end ok."""
+    """A small failure probability by subset simulation (samples_per_level, p0, max_levels) or
+    importance sampling (samples, search_budget). Failure: any of the conditions (metric, above,
+    threshold), ``metric > threshold`` when above, or a run that did not end ok."""
 
     method: str
     conditions: tuple[tuple[str, bool, float], ...]
-    samples_per_level: int
-    p0: float
-    max_levels: int
+    samples_per_level: int = 0
+    p0: float = 0.0
+    max_levels: int = 0
+    samples: int = 0
+    search_budget: int = 0
+
+    @property
+    def max_runs(self) -> int:
+        """The most runs a case can take: every level, or the search and the samples."""
+        if self.method == "importance":
+            return self.search_budget + self.samples
+        return self.samples_per_level * (self.max_levels + 1)
+
+    def settings(self) -> dict[str, Any]:
+        """The method's keys and values, as a spec writes them."""
+        keys = IMPORTANCE_KEYS if self.method == "importance" else SUBSET_KEYS
+        return {k: getattr(self, k) for k in keys}
 
     def describe(self) -> str:
         """The failure event as the spec writes it."""
@@ -242,8 +259,10 @@ def parse_sensitivity(path: Path, doc: dict[str, Any], dispersions: tuple[Disper
 
 def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...],
                      metrics: list[str]) -> RareEvent | None:
-    """[rare_event]: method, failure = "metric > threshold", samples_per_level, p0, and max_levels
-    conditional levels after the first at the most (an estimate no smaller than p0^max_levels)."""
+    """[rare_event]: method, failure = "metric > threshold", and for subset simulation
+    samples_per_level, p0 and max_levels conditional levels after the first at the most (an
+    estimate no smaller than p0^max_levels); for importance sampling, samples and the
+    search_budget of the design point's search."""
     from pipeline.spec.load import suggest
 
     t = table_of(path, doc, "rare_event", RARE_EVENT_KEYS)
@@ -270,6 +289,20 @@ def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispers
             raise SpecError(path, "rare_event.failure", f"{text!r}: a threshold of a list must not be 0 "
                                                         "(the conditions are joined by their relative margins)")
         conditions.append((m.group(1), m.group(2) == ">", threshold))
+    other = IMPORTANCE_KEYS if method == "subset" else SUBSET_KEYS
+    for k in other:
+        if k in t:
+            raise SpecError(path, f"rare_event.{k}", f"belongs to method = "
+                                                     f"{'importance' if method == 'subset' else 'subset'}, "
+                                                     f"not {method!r}")
+    if not dispersions:
+        raise SpecError(path, "rare_event", "needs [dispersions]: the inputs whose rare values it explores")
+    if method == "importance":
+        samples = whole(path, "rare_event.samples", t.get("samples", 1000), 10)
+        if samples % 10:
+            raise SpecError(path, "rare_event.samples", f"must be a multiple of 10 (flown in ten batches), got {samples}")
+        budget = whole(path, "rare_event.search_budget", t.get("search_budget", 100), 10)
+        return RareEvent(method, tuple(conditions), samples=samples, search_budget=budget)
     n = whole(path, "rare_event.samples_per_level", t.get("samples_per_level", 1000), 10)
     p0 = fraction(path, "rare_event.p0", t.get("p0", 0.1), 0.5 + 1e-12)
     chains = n * p0
@@ -277,8 +310,6 @@ def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispers
         raise SpecError(path, "rare_event.p0", f"must split samples_per_level = {n} into whole chains: "
                                                f"samples_per_level x p0 = {chains:g} must divide {n}")
     levels = whole(path, "rare_event.max_levels", t.get("max_levels", 10))
-    if not dispersions:
-        raise SpecError(path, "rare_event", "needs [dispersions]: the inputs whose rare values it explores")
     return RareEvent(method, tuple(conditions), n, p0, levels)
 
 

@@ -65,7 +65,7 @@ class Spec:
     correlations: tuple[Correlation, ...] = ()
     stopping: Stopping | None = None  # then replicates = max_replicates, and each case stops early
     sensitivity: Sensitivity | None = None  # then replicates = n (d + 2), the Saltelli design's rows
-    rare_event: RareEvent | None = None  # then replicates = samples_per_level x max_levels at the most
+    rare_event: RareEvent | None = None  # then replicates = its most runs per case
     worst_case: WorstCase | None = None  # then replicates = budget
 
     @property
@@ -373,8 +373,8 @@ def load_spec(path: str | Path) -> Spec:
         replicates = stopping.max_replicates
     elif sensitivity:
         replicates = sensitivity.n * (len(columns(parsed)) + 2)
-    elif rare:  # the first level, and at most max_levels conditional ones (p_fail >= p0^max_levels)
-        replicates = rare.samples_per_level * (rare.max_levels + 1)
+    elif rare:
+        replicates = rare.max_runs
     elif worst:
         replicates = worst.budget
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
@@ -420,7 +420,7 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
         r = spec.rare_event
         doc["rare_event"] = {"method": r.method, "failure": [f"{m} {'>' if above else '<'} {t!r}"
                                                              for m, above, t in r.conditions],
-                             "samples_per_level": r.samples_per_level, "p0": r.p0, "max_levels": r.max_levels}
+                             **r.settings()}
     if spec.worst_case:
         w = spec.worst_case
         doc["worst_case"] = {"maximize" if w.maximize else "minimize": w.metric, "budget": w.budget}

@@ -1,0 +1,81 @@
+"""``[worst_case]``: the box's vertices first when there are few enough, then
+``scipy.optimize.differential_evolution`` with one batch per generation. The
+noise is held fixed (replicate 0's seed), so that the search explores the
+plant alone; a point that is no possible vehicle is an error row, never the worst."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize, stats
+
+from pipeline.expand.points import Evaluate, case_seed, point_run
+from pipeline.expand.run import Run
+from pipeline.expand.runs import Case, replicate_seed
+from pipeline.spec.load import Spec
+
+
+@dataclass
+class WorstResult:
+    """The worst run a search found for one case."""
+
+    value: float
+    run: Run
+    row: dict
+    n_runs: int
+    evaluated: list[tuple[Run, float]] = field(default_factory=list)
+
+
+def search_box(spec: Spec) -> list[tuple[float, float]]:
+    """The box a worst-case search spans: bounds of uniform and truncated dispersions, normal +- 3 sigma."""
+    out = []
+    for d in spec.dispersions:
+        a = dict(d.args)
+        lo, hi = (a["mean"] - 3 * a["std"], a["mean"] + 3 * a["std"]) if d.dist == "normal" else (a["low"], a["high"])
+        out += [(lo, hi)] * d.width
+    return out
+
+
+def worst(spec: Spec, case: Case, evaluate: Evaluate) -> WorstResult:
+    """The box's vertices (when 2^d <= budget / 3), then differential evolution for the rest of
+    the budget; the worst run found."""
+    w = spec.worst_case
+    bounds = search_box(spec)
+    d = len(bounds)
+    seed = replicate_seed(spec.seed, 0)
+    evaluated: list[tuple[Run, dict]] = []
+
+    def flown(X: np.ndarray) -> np.ndarray:
+        level = len({r.level for r, _ in evaluated})
+        runs = [point_run(spec, case, x, len(evaluated) + i, level, seed) for i, x in enumerate(X)]
+        rows = evaluate(runs)
+        evaluated.extend(zip(runs, rows))
+        return np.array([objective(w, row) for row in rows])
+
+    if 2 ** d <= w.budget // 3:
+        flown(np.array(list(itertools.product(*bounds))))
+    left = w.budget - len(evaluated)
+    pop = max(5, min(15 * d, left // 4))
+    generations = max(0, left // pop - 1)
+    if left >= pop:
+        init = stats.qmc.LatinHypercube(d, seed=np.random.default_rng(case_seed(spec, case))).random(pop)
+        init = stats.qmc.scale(init, [b[0] for b in bounds], [b[1] for b in bounds])
+        optimize.differential_evolution(
+            lambda x: 0.0, bounds, init=init, maxiter=generations, seed=case_seed(spec, case), polish=False,
+            updating="deferred", tol=0.0, atol=0.0, workers=lambda f, xs: list(flown(np.array(list(xs)))))
+    scores = [objective(w, row) for _, row in evaluated]
+    i = int(np.argmin(scores))
+    run, row = evaluated[i]
+    return WorstResult(float(row[w.metric]), run, row, len(evaluated),
+                       [(r, float(rw[w.metric])) for r, rw in evaluated])
+
+
+def objective(w, row: dict) -> float:
+    """What the search minimises: the metric (negated to maximise); a run that diverged is worse
+    than any that ended ok, and an impossible vehicle (an error row) is never the worst."""
+    if row["status"] == "error":
+        return 1e18
+    value = (-1.0 if w.maximize else 1.0) * float(row[w.metric])
+    return value - (1e9 if row["status"] != "ok" else 0.0)

@@ -159,6 +159,46 @@ def test_a_worst_case_search_finds_the_vertex_within_its_budget_and_replays(writ
     assert replay.returncode == 0 and "matches the store bit for bit" in replay.stdout
 
 
+def test_a_worst_case_search_of_an_interior_minimum_beats_random_search_of_its_budget(write_spec, tmp_path):
+    """MSE z over (Kp_z, Kd_z) at 25 dB: too little damping or too much gain amplifies the noise, so
+    the minimum lies inside the box, where the vertices cannot find it; a grid locates it."""
+    import itertools
+
+    import numpy as np
+
+    from pipeline.expand.runs import replicate_seed
+    from pipeline.sim import RunParams, simulate
+
+    spec = write_spec("""
+        [study]
+        name = "valley"
+        seed = 2
+        [simulation]
+        duration_s = 30.0
+        [noise]
+        snr_db = 25.0
+        [dispersions]
+        kp_z = { dist = "uniform", low = 0.2, high = 1.0 }
+        kd_z = { dist = "uniform", low = 1.0, high = 4.0 }
+        [worst_case]
+        minimize = "mse_z"
+        budget = 60
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
+    found = pd.read_csv(tmp_path / "s" / "analysis" / "worst_case.csv").iloc[0]["value"]
+
+    def mse_z(kp: float, kd: float) -> float:  # the search's fixed noise: replicate 0's seed
+        return simulate(RunParams(duration_s=30.0, sensor_snr_db=25.0, thruster_snr_db=25.0, kp_z=kp, kd_z=kd,
+                                  seed=replicate_seed(2, 0))).metrics["mse_z"]
+
+    grid = min(mse_z(kp, kd) for kp, kd in itertools.product(np.linspace(0.2, 1.0, 9), np.linspace(1.0, 4.0, 13)))
+    vertices = min(mse_z(kp, kd) for kp, kd in itertools.product((0.2, 1.0), (1.0, 4.0)))
+    searches = [min(mse_z(rng.uniform(0.2, 1.0), rng.uniform(1.0, 4.0)) for _ in range(60))
+                for rng in map(np.random.default_rng, range(5))]
+    assert found < 0.9 * vertices and found <= np.median(searches) and found <= 1.005 * grid
+
+
 HEAD = '[study]\nname = "bad"\n[dispersions]\nmass_scale = { dist = "normal", mean = 1.0, std = 0.05 }\n'
 BAD = [
     (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\np0 = 1.5\n', "rare_event.p0", "(0, 0.5"),

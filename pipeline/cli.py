@@ -141,8 +141,8 @@ ARROW_POOL = ("ARROW_DEFAULT_MEMORY_POOL", "system")  # read when pyarrow is fir
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `pipeline` script."""
     signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `pipeline ... | head` ends quietly
-    # Arrow's default mimalloc pool keeps what a long study's chunks once used (the parent's peak
-    # grew ~2.5 kB per run through 60,000 runs); the system allocator gives it back
+    # Arrow's default mimalloc pool keeps what a long study's chunks once used; the system
+    # allocator gives it back (benchmarks/bench_pipeline.py prints the parent's memory)
     os.environ.setdefault(*ARROW_POOL)
     args = parser().parse_args(argv)
     try:

@@ -218,6 +218,8 @@ BAD = [
      "belongs to method = importance"),
     (HEAD + '[worst_case]\nmaximize = "mse_z"\nminimize = "fuel_kg"\nbudget = 100\n', "worst_case", "one of"),
     (HEAD + '[worst_case]\nmaximize = "mse_z"\nbudget = 5\n', "worst_case.budget", ">= 10"),
+    (HEAD + 'inertia_scale = { dist = "uniform", low = 0.9, high = 1.1, per_axis = true }\n[worst_case]\n'
+     'maximize = "mse_z"\nbudget = 20\n', "worst_case.budget", "box's 16 vertices and a first generation of 5"),
     ('[study]\nname = "bad"\n[worst_case]\nmaximize = "mse_z"\nbudget = 50\n', "worst_case", "needs [dispersions]"),
     (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\n[worst_case]\nmaximize = "mse_z"\nbudget = 50\n',
      "worst_case", "second design"),

@@ -9,6 +9,7 @@ import pandas as pd
 from pipeline.commands import Print
 from pipeline.expand.design import design_warnings
 from pipeline.expand.runs import cases, estimated_seconds
+from pipeline.spec.designs import vertex_count
 from pipeline.spec.load import Spec
 from pipeline.spec.load import load_spec
 
@@ -64,6 +65,8 @@ def design_lines(spec: Spec) -> list[str]:
                      "can take")
     if spec.worst_case:
         w = spec.worst_case
+        corners = vertex_count(sum(d.width for d in spec.dispersions))
+        first = f"its {corners} vertices, then " if corners else "no vertices (too many), "
         lines.append(f"worst case: {'maximize' if w.maximize else 'minimize'} {w.metric} over the box, "
-                     f"{w.budget} runs per case")
+                     f"{w.budget} runs per case: {first}differential evolution")
     return lines + design_warnings(spec)

@@ -1,4 +1,4 @@
-"""``[worst_case]``: the box's vertices first when there are few enough, then
+"""``[worst_case]``: the box's vertices first when there are few enough (d <= 6), then
 ``scipy.optimize.differential_evolution`` with one batch per generation. The
 noise is held fixed (replicate 0's seed), so that the search explores the
 plant alone; a point that is no possible vehicle is an error row, never the worst."""
@@ -14,6 +14,7 @@ from scipy import optimize, stats
 from pipeline.expand.points import Evaluate, case_seed, point_run
 from pipeline.expand.run import Run
 from pipeline.expand.runs import Case, replicate_seed
+from pipeline.spec.designs import FIRST_GENERATION, vertex_count
 from pipeline.spec.load import Spec
 
 
@@ -39,8 +40,8 @@ def search_box(spec: Spec) -> list[tuple[float, float]]:
 
 
 def worst(spec: Spec, case: Case, evaluate: Evaluate) -> WorstResult:
-    """The box's vertices (when 2^d <= budget / 3), then differential evolution for the rest of
-    the budget; the worst run found."""
+    """The box's vertices (when there are few enough: ``vertex_count``), then differential
+    evolution for the rest of the budget; the worst run found."""
     w = spec.worst_case
     bounds = search_box(spec)
     d = len(bounds)
@@ -54,10 +55,10 @@ def worst(spec: Spec, case: Case, evaluate: Evaluate) -> WorstResult:
         evaluated.extend(zip(runs, rows))
         return np.array([objective(w, row) for row in rows])
 
-    if 2 ** d <= w.budget // 3:
+    if vertex_count(d):
         flown(np.array(list(itertools.product(*bounds))))
     left = w.budget - len(evaluated)
-    pop = max(5, min(15 * d, left // 4))
+    pop = max(FIRST_GENERATION, min(15 * d, left // 4))
     generations = max(0, left // pop - 1)
     if left >= pop:
         init = stats.qmc.LatinHypercube(d, seed=np.random.default_rng(case_seed(spec, case))).random(pop)

@@ -30,6 +30,8 @@ IMPORTANCE_KEYS = ("samples", "search_budget")
 RARE_EVENT_KEYS = ("method", "failure", *SUBSET_KEYS, *IMPORTANCE_KEYS)
 RARE_EVENT_METHODS = ("subset", "importance")
 WORST_CASE_KEYS = ("maximize", "minimize", "budget")
+MAX_VERTICES = 64  # a worst-case search flies the box's vertices first up to this many (d <= 6)
+FIRST_GENERATION = 5  # differential evolution's smallest population
 FAILURE = re.compile(r"^\s*([a-z_]+)\s*([<>])\s*([-+0-9.eE]+)\s*$")
 
 
@@ -330,7 +332,17 @@ def parse_worst_case(path: Path, doc: dict[str, Any], dispersions: tuple[Dispers
     budget = whole(path, "worst_case.budget", t.get("budget"), 10)
     if not dispersions:
         raise SpecError(path, "worst_case", "needs [dispersions]: the box it searches")
+    corners = vertex_count(len(columns(dispersions)))
+    if budget < corners + FIRST_GENERATION:
+        raise SpecError(path, "worst_case.budget", f"must cover the box's {corners} vertices and a first "
+                                                   f"generation of {FIRST_GENERATION}: at least "
+                                                   f"{corners + FIRST_GENERATION}, got {budget}")
     return WorstCase(metric, goals[0] == "maximize", budget)
+
+
+def vertex_count(d: int) -> int:
+    """The box vertices a worst-case search flies first: all 2^d when there are few enough, else none."""
+    return 2 ** d if 2 ** d <= MAX_VERTICES else 0
 
 
 def check_one_design(path: Path, doc: dict[str, Any], study: dict[str, Any]) -> None:

@@ -116,13 +116,19 @@ def test_importance_sampling_finds_a_one_sided_tail_with_its_interval_holding_th
     assert search["seed"].nunique() == 1 and samples["seed"].nunique() == 1000  # noise fixed, then each its own
 
 
-def test_importance_sampling_is_the_same_at_any_jobs(write_spec, tmp_path):
+def test_importance_sampling_is_the_same_at_any_jobs_and_after_a_kill(write_spec, tmp_path):
     spec = importance_spec(write_spec, 1e-3, samples=100, budget=100, seed=6)
     run_study(spec, tmp_path / "one", jobs=1, **QUIET)
     run_study(spec, tmp_path / "two", jobs=2, **QUIET)
     pd.testing.assert_frame_equal(sorted_rows(tmp_path / "one"), sorted_rows(tmp_path / "two"))
     one = estimate(tmp_path / "one")
     assert one["p_fail"] == estimate(tmp_path / "two")["p_fail"] and 0.5e-3 <= one["p_fail"] <= 2e-3
+    store = Store(tmp_path / "killed")
+    kill_after_chunks(spec, store, 20)  # in the middle of the design point search
+    assert 0 < len(pd.read_parquet(store.runs)) < len(sorted_rows(tmp_path / "one"))
+    resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    pd.testing.assert_frame_equal(sorted_rows(store.root), sorted_rows(tmp_path / "one"))
 
 
 def test_a_design_point_search_out_of_budget_gives_no_estimate_and_says_so(write_spec, tmp_path):

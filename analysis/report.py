@@ -202,7 +202,10 @@ def margins_section(a: Analysis) -> list[str]:
              f"GM >= {gm_min:g} dB, PM >= {pm_min:g} deg. The gain margin reported (gm_db) is the gain factor "
              "at which the closed loop's spectral radius reaches 1 (bisection); python-control's "
              "`stability_margins` value is shown beside it (gm_db_control): for the loops whose phase "
-             "crosses -180 deg at the Nyquist frequency it returns ~1e-10, a known pitfall.", "",
+             "crosses -180 deg at the Nyquist frequency it returns ~1e-10, a known pitfall."
+             + (" The loops are those of the raw measurement: runs with `estimator = kalman` get the margins "
+                "of their plant and gains without the filter, whose dynamics the linearised loops leave out."
+                if "estimator" in a.runs and (a.runs["estimator"] == "kalman").any() else ""), "",
              md(per_loop), "",
              "### Margins against outcomes (phase-margin bands)", "", md(a.pm_bands), "",
              "### Margins against outcomes (gain-margin bands)", "", md(a.gm_bands), ""]
@@ -227,6 +230,43 @@ def margins_section(a: Analysis) -> list[str]:
     return lines
 
 
+def options_section(a: Analysis) -> list[str]:
+    """What each swept option beyond the paper (estimator, integral action) buys on the study's
+    flight, paired per replicate."""
+    o = a.options
+    if o.empty:
+        return []
+    lines = ["## What each option buys (on minus off, paired per replicate)", "",
+             "Each swept option against the paper's value (estimator none, ki 0): the mean change of each "
+             "metric over the replicates where both runs ended ok, with its 95% t interval (negative: the "
+             "option lowers it), and P(fail) with and without the option (exact 95%).", ""]
+    for (option, on, off), g in o.groupby(["option", "on", "off"], sort=False):
+        t = g[[c for c in a.case_cols if c in g and c != option]].copy()
+        for m in ("mse_x", "mse_z", "fuel_kg", "max_tilt_deg"):
+            t[f"{m} change [95% t]"] = with_interval(g, f"{m}_change", f"{m}_change_lo", f"{m}_change_hi", m)
+        t["P(fail) on"] = with_interval(g, "p_fail_on", "p_fail_on_lo", "p_fail_on_hi", "on")
+        t["P(fail) off"] = with_interval(g, "p_fail_off", "p_fail_off_lo", "p_fail_off_hi", "off")
+        lines += [f"### `{option} = {fmt(on)}` against `{option} = {fmt(off)}`", "", md(t), ""]
+    return lines
+
+
+def snr_limits_section(a: Analysis) -> list[str]:
+    """P(fail) per SNR for each combination, and the lowest SNR down to which none failed."""
+    t = a.snr_limits
+    if t.empty:
+        return []
+    others = [c for c in a.case_cols if c != "snr_db"]
+    cells = t.assign(cell=with_interval(t, "p_fail", "p_fail_lo", "p_fail_hi", "p"))
+    wide = cells.pivot_table(index=others or None, columns="snr_db", values="cell", aggfunc="first", sort=False)
+    wide = wide[sorted(wide.columns, reverse=True)]
+    wide.columns = [f"{fmt(c)} dB" for c in wide.columns]
+    floor = cells.groupby(others, sort=False)["meets_down_to_db"].first() if others else cells["meets_down_to_db"].iloc[:1]
+    wide.insert(0, "meets down to (dB)", floor.map(fmt).to_numpy())
+    return ["## Where each combination meets the requirements", "",
+            "P(fail) [exact 95%] per SNR; 'meets down to' is the lowest SNR down to which no run failed at "
+            "any level (empty: one failed at the highest).", "", md(wide.reset_index() if others else wide), ""]
+
+
 def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:
     """Write report.md into ``folder`` (the store's analysis/) and return its path."""
     s = a.summary
@@ -236,7 +276,8 @@ def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:
              f"Tables are also in this folder: {', '.join(sorted(f.name for f in folder.glob('*.csv')))} "
              "and margins.parquet.", ""]
     for section in (summary_section, stopping_section, table1_section, paired_section, drivers_section,
-                    failure_section, sensitivity_section, rare_event_section, worst_case_section, margins_section):
+                    failure_section, sensitivity_section, rare_event_section, worst_case_section, snr_limits_section,
+                    options_section, margins_section):
         lines += section(a)
     if figures:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.name})\n" for p in figures]

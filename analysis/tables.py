@@ -13,6 +13,7 @@ from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
 from analysis.stats.drivers import drivers
 from analysis.stats.failure_drivers import by_quintile, failure_drivers
+from analysis.stats.options import option_effects, snr_limits
 from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired
 from analysis.stats.summary import in_sweep_order, summary
@@ -52,6 +53,8 @@ class Analysis:
     stopping: pd.DataFrame = field(repr=False)  # [stopping]: where each case closed, and why
     rare_event: pd.DataFrame = field(repr=False)  # [rare_event]: p_fail per case, and its levels
     worst_case: pd.DataFrame = field(repr=False)  # [worst_case]: the worst run per case
+    options: pd.DataFrame = field(repr=False)  # what a swept estimator or integral action buys
+    snr_limits: pd.DataFrame = field(repr=False)  # P(fail) per SNR, and down to which SNR none failed
     dispersed: list[str] = field(default_factory=list)  # the dispersed parameters' columns
     rare_metric: str = ""  # the metric of a [rare_event] failure
 
@@ -62,7 +65,8 @@ class Analysis:
                 "margins_by_gm.csv": self.gm_bands, "stability_boundary.csv": self.boundary,
                 "failure_drivers.csv": self.failure_drivers, "failure_by_quintile.csv": self.quintiles,
                 "sensitivity.csv": self.sensitivity, "stopping.csv": self.stopping,
-                "rare_event.csv": self.rare_event, "worst_case.csv": self.worst_case}
+                "rare_event.csv": self.rare_event, "worst_case.csv": self.worst_case,
+                "options.csv": self.options, "snr_limits.csv": self.snr_limits}
 
 
 def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) -> Analysis:
@@ -102,6 +106,9 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         if spec.sensitivity else pd.DataFrame(),
         stopping=stopping_table(spec, runs) if spec.stopping else pd.DataFrame(),
         **adaptive_tables(spec, runs), dispersed=dispersed,
+        options=in_sweep_order(option_effects(runs, summ, cases), doc.get("sweep")) if not spec.adaptive
+        else pd.DataFrame(),
+        snr_limits=snr_limits(summ, cases) if not spec.adaptive else pd.DataFrame(),
         rare_metric=spec.rare_event.conditions[0][0] if spec.rare_event else "")
 
 

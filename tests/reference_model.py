@@ -146,3 +146,23 @@ def thrusts(u1: float, M: np.ndarray, B: np.ndarray, t_min: float, t_max: float,
     saturated = bool(np.any((cmd < t_min) | (cmd > t_max)))
     cmd = np.clip(cmd, t_min, t_max)
     return np.clip(cmd + sigma(cmd, snr_db) * z, t_min, t_max), saturated
+
+
+def kalman_axis(x: np.ndarray, P: np.ndarray, u: float, z: np.ndarray, R: np.ndarray, T: float, q: float,
+                angle: bool) -> tuple[np.ndarray, np.ndarray]:
+    """One period of a two-state (value, rate) Kalman filter, as matrices (MODEL.md, state
+    estimator; docs/choices.md): predict with the held input u, update with both states measured."""
+    F = np.array([[1.0, T], [0.0, 1.0]])
+    G = np.array([T * T / 2, T])
+    Q = q * q * np.array([[T ** 4 / 3, T ** 3 / 2], [T ** 3 / 2, T * T]])
+    x, P = F @ x + G * u, F @ P @ F.T + Q
+    if not R.any():
+        return z.copy(), np.zeros((2, 2))
+    K = P @ np.linalg.inv(P + R)
+    innovation = z - x
+    if angle:
+        innovation[0] = wrap(innovation[0])
+    x = x + K @ innovation
+    if angle:
+        x[0] = wrap(x[0])
+    return x, (np.eye(2) - K) @ P

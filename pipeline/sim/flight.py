@@ -101,7 +101,8 @@ def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
         pinv=engines.allocation_pinv(), directions=engines.directions, arms=engines.torque_arms,
         noise_relative=relative, noise_absolute=absolute,
         sensor_z=rng.standard_normal((n_updates, 12)), thrust_z=rng.standard_normal((n_updates, 8)),
-        process=process, rng=rng)
+        process=process, rng=rng,
+        estimator=np.array([float(p.estimator == "kalman"), p.kalman_accel_m_s2, p.kalman_ang_accel_rad_s2]))
 
 
 def fly_prepared(t: Timing, lanes: list[dict[str, np.ndarray]]) -> list[RunResult]:

@@ -24,6 +24,8 @@ from pipeline.sim import lanes as ln
 from pipeline.sim.codes import GROUNDED, LOST, METRIC_NAMES, NOT_FINITE, OSCILLATION_WINDOW_S, TILTED
 from pipeline.sim.controllers import Gains, attitude_loop, position_loop
 from pipeline.sim.dynamics import STATE_SIZE, Body, rk4_lane
+from pipeline.sim.estimator import SIZE as FILTER_SIZE
+from pipeline.sim.estimator import filter_measurement, set_inputs
 from pipeline.sim.lanes import W
 from pipeline.sim.rotations import quaternion_to_rotation, rotation_to_euler
 from pipeline.sim.trajectories import REFERENCE_SIZE, circle_form, desired
@@ -61,6 +63,8 @@ class Batch(NamedTuple):
     thrust_z: np.ndarray  # (L, updates, 8) standard normals of the thrusters
     process: np.ndarray  # (L, 7) process noise: on (1/0), relative and absolute sigma of position,
                          # velocity, body rate (MODEL.md, noise models)
+    estimator: np.ndarray  # (L, 3) Kalman filter: on (1/0), sigma of the unmodelled acceleration and
+                           # angular acceleration (MODEL.md, state estimator)
 
 
 class Limits(NamedTuple):
@@ -94,6 +98,18 @@ def measure(y: np.ndarray, relative: np.ndarray, absolute: np.ndarray, z: np.nda
         sl = slice(3 * g, 3 * g + 3)
         sigma = noise_sigma(out[sl], relative[g], absolute[g])
         out[sl] += sigma * z[sl]
+
+
+@njit(cache=True)
+def measurement_variances(meas: np.ndarray, relative: np.ndarray, absolute: np.ndarray,
+                          out: np.ndarray) -> np.ndarray:
+    """The variance of each measured element from the run's noise levels, for the filter: the
+    sigma of ``measure`` with the measured group's rms in place of the true one, which the
+    filter cannot see."""
+    for g in range(SENSOR_GROUPS):
+        sigma = noise_sigma(meas[3 * g:3 * g + 3], relative[g], absolute[g])
+        out[3 * g:3 * g + 3] = sigma * sigma
+    return out
 
 
 @njit(cache=True)
@@ -140,11 +156,17 @@ def lane_state(A: np.ndarray, l: int, y: np.ndarray) -> np.ndarray:
 @njit(cache=True)
 def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int, y: np.ndarray,
             meas: np.ndarray, ref: np.ndarray, u1: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray,
-            thrusts: np.ndarray, integral: np.ndarray) -> bool:
-    """One attitude update of lane l (the position loop first when it is due): measure, control,
-    allocate, set the held wrench and re-anchor the desired circle's phase; True if saturated."""
+            thrusts: np.ndarray, integral: np.ndarray, filters: np.ndarray) -> bool:
+    """One attitude update of lane l (the position loop first when it is due): measure (and
+    filter), control, allocate, set the held wrench and re-anchor the desired circle's phase;
+    True if saturated."""
     t = k * timing.dt
     measure(lane_state(A, l, y), b.noise_relative[l], b.noise_absolute[l], b.sensor_z[l, update], meas)
+    kalman = b.estimator[l, 0] > 0.0
+    if kalman:
+        variances = measurement_variances(meas, b.noise_relative[l], b.noise_absolute[l], np.empty(12))
+        filter_measurement(filters[l], meas, variances, timing.steps_per_attitude * timing.dt,
+                           b.estimator[l, 1], b.estimator[l, 2], update == 0)
     model = Body(b.model[l, 0], b.model[l, 1], b.model[l, 2], b.model[l, 3], b.model[l, 4])
     g = b.gains[l]
     gains = Gains(g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9], g[10], g[11])
@@ -153,6 +175,8 @@ def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int
         u1[l], Rd[l], eta_d[l] = position_loop(b.controller[l], meas, ref, model, gains, integral[l],
                                                timing.steps_per_position * timing.dt)
     moments = attitude_loop(b.controller[l], meas, Rd[l], eta_d[l], model, gains)
+    if kalman:
+        set_inputs(filters[l], u1[l], moments, model.mass, model.gravity, b.model[l, 1:4])
     lim = b.limits[l]
     saturated = realised_thrusts(u1[l], moments, b.pinv[l], Limits(lim[0], lim[1], lim[2], lim[3], lim[4]),
                                  b.noise_relative[l, THRUST_GROUP], b.noise_absolute[l, THRUST_GROUP],
@@ -304,6 +328,7 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
     y, meas, ref = np.empty(STATE_SIZE), np.empty(12), np.empty(REFERENCE_SIZE)
     u1, Rd, eta_d = np.zeros(n_lanes), np.zeros((n_lanes, 3, 3)), np.zeros((n_lanes, 3))
     thrusts, integral = np.zeros((n_lanes, 8)), np.zeros((n_lanes, 3))
+    filters = np.zeros((n_lanes, FILTER_SIZE))
     tilts = np.zeros((n_lanes, -(-timing.n_steps // spa)))
     n_updates = np.zeros(n_lanes, np.int64)
     n_saturated = np.zeros(n_lanes, np.int64)
@@ -318,7 +343,7 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
                 cos_tilt = 1.0 - 2.0 * (A[ln.QX * W + l] ** 2 + A[ln.QY * W + l] ** 2)
                 tilts[l, n_updates[l]] = math.degrees(math.acos(min(1.0, max(-1.0, cos_tilt))))
                 n_saturated[l] += control(A, l, k0, timing, b, n_updates[l], y, meas, ref, u1, Rd, eta_d, thrusts,
-                                          integral)
+                                          integral, filters)
                 n_updates[l] += 1
                 if A[ln.PROCESS * W + l] > 0.0:
                     z = rngs[l].standard_normal((spa, ln.NOISE))

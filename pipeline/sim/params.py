@@ -15,6 +15,7 @@ from pipeline.sim.codes import CONTROLLER_KINDS, TRAJECTORY_KINDS
 
 ENGINE_GEOMETRIES = ("msl", "custom")
 NOISE_MODELS = ("measurement", "process")
+ESTIMATORS = ("none", "kalman")
 VECTOR_FIELDS = ("inertia_kg_m2", "inertia_scale")
 MATRIX_FIELDS = ("engine_positions_m", "engine_directions")
 
@@ -74,6 +75,10 @@ class RunParams:
     ki_xy: float = _p("controller", 0.0, "lateral integral gain (1/s^3; 0 = the paper's PD)")
     ki_z: float = _p("controller", 0.0, "vertical integral gain (1/s^3; 0 = the paper's PD)")
     i_limit_m_s2: float = _p("controller", 1.0, "anti-windup: |ki * integral| at most this (m/s^2)")
+    estimator: str = _p("controller", "none", "none (raw measurement) or kalman (a filter per axis)")
+    kalman_accel_m_s2: float = _p("controller", 0.1, "kalman: sigma of the unmodelled acceleration (m/s^2)")
+    kalman_ang_accel_rad_s2: float = _p("controller", 0.1,
+                                        "kalman: sigma of the unmodelled angular acceleration (rad/s^2)")
     # [noise]
     noise_model: str = _p("noise", "measurement", "measurement (sensors) or process (the flown state)")
     sensor_snr_db: float = _p("noise", math.inf, "SNR of the measured state (dB, inf = none)")
@@ -148,7 +153,8 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
             problems.append((name, message))
 
     positive = ("duration_s", "mass_kg", "thrust_max_n", "gravity_m_s2", "isp_s", "engine_radius_m",
-                "mass_scale", "period_s", "radius_m", "tilt_limit_deg", "error_limit_m", "i_limit_m_s2")
+                "mass_scale", "period_s", "radius_m", "tilt_limit_deg", "error_limit_m", "i_limit_m_s2",
+                "kalman_accel_m_s2", "kalman_ang_accel_rad_s2")
     for name in positive:
         value = getattr(p, name)
         need(_finite(value) and value > 0, name, f"must be a finite number > 0, got {value!r}")
@@ -199,6 +205,8 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
          f"must be one of {', '.join(TRAJECTORY_KINDS)}, got {p.trajectory!r}")
     need(p.noise_model in NOISE_MODELS, "noise_model",
          f"must be one of {', '.join(NOISE_MODELS)}, got {p.noise_model!r}")
+    need(p.estimator in ESTIMATORS, "estimator",
+         f"must be one of {', '.join(ESTIMATORS)}, got {p.estimator!r}")
     need(p.engine_geometry in ENGINE_GEOMETRIES, "engine_geometry",
          f"must be one of {', '.join(ENGINE_GEOMETRIES)}, got {p.engine_geometry!r}")
     if p.engine_geometry == "custom":

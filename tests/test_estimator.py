@@ -1,0 +1,102 @@
+"""The Kalman filter of MODEL.md ("state estimator") against a matrix transcription and scipy's
+steady state, and what it does to whole runs."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import reference_model as ref
+from pipeline.cli import main
+from pipeline.sim import RunParams, simulate
+from pipeline.sim.estimator import COV, EST, SIZE, axis_states, filter_measurement
+
+CONTROLLERS = ("linear", "geometric", "weighted_geometric")
+T = 0.1  # the attitude period
+
+
+def covariance(f: np.ndarray, axis: int) -> np.ndarray:
+    p11, p12, p22 = f[COV + 3 * axis:COV + 3 * axis + 3]
+    return np.array([[p11, p12], [p12, p22]])
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.01, 2.0), st.floats(0.01, 2.0), st.booleans())
+def test_the_filter_is_six_independent_two_state_kalman_filters(seed, q_accel, q_angular, exact_rates):
+    rng = np.random.default_rng(seed)
+    variances = rng.uniform(1e-6, 1e-1, 12)
+    if exact_rates:
+        variances[9:12] = 0.0  # one state exact, the other noisy: still a proper update
+    f = np.zeros(SIZE)
+    truth = rng.normal(size=12) * 3.0
+    filter_measurement(f, truth.copy(), variances, T, q_accel, q_angular, True)
+    states = [(truth[list(axis_states(a))], np.diag(variances[list(axis_states(a))])) for a in range(6)]
+    for _ in range(15):
+        inputs = rng.normal(size=6)
+        f[30:36] = inputs
+        measured = rng.normal(size=12) * 3.0
+        meas = measured.copy()
+        filter_measurement(f, meas, variances, T, q_accel, q_angular, False)
+        for a in range(6):
+            i, j = axis_states(a)
+            x, P = ref.kalman_axis(*states[a], inputs[a], np.array([measured[i], measured[j]]),
+                                   np.diag([variances[i], variances[j]]), T,
+                                   q_accel if a < 3 else q_angular, angle=a >= 3)
+            states[a] = (x, P)
+            np.testing.assert_allclose(f[[EST + i, EST + j]], x, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(covariance(f, a), P, rtol=1e-7, atol=1e-15)
+        np.testing.assert_array_equal(meas, f[EST:EST + 12])  # the controllers read the estimate
+
+
+def test_the_covariance_converges_to_scipys_steady_state():
+    r_pos, r_vel, q = 0.04, 1e-3, 0.3
+    F = np.array([[1.0, T], [0.0, 1.0]])
+    Q = q * q * np.array([[T ** 4 / 3, T ** 3 / 2], [T ** 3 / 2, T * T]])
+    R = np.diag([r_pos, r_vel])
+    prior = scipy.linalg.solve_discrete_are(F.T, np.eye(2), Q, R)
+    posterior = prior - prior @ np.linalg.solve(prior + R, prior)
+    variances = np.array([r_pos] * 3 + [r_vel] * 3 + [1e-4] * 6)
+    f = np.zeros(SIZE)
+    filter_measurement(f, np.zeros(12), variances, T, q, q, True)
+    for _ in range(3000):
+        filter_measurement(f, np.zeros(12), variances, T, q, q, False)
+    for axis in range(3):
+        np.testing.assert_allclose(covariance(f, axis), posterior, rtol=1e-9)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_filter_at_least_halves_mse_z_at_30_db_and_below(controller):
+    for snr in (30.0, 20.0):
+        def mse_z(estimator: str) -> float:
+            return np.mean([simulate(RunParams(controller=controller, sensor_snr_db=snr, thruster_snr_db=snr,
+                                               estimator=estimator, seed=s)).metrics["mse_z"] for s in range(4)])
+        assert mse_z("kalman") <= 0.5 * mse_z("none"), snr
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_filter_changes_a_noise_free_run_by_less_than_5_percent(controller):
+    clean = simulate(RunParams(controller=controller)).metrics
+    assert simulate(RunParams(controller=controller, estimator="kalman")).metrics == clean  # exact sensors
+    # at 90 dB the filter is at work (it weighs its model against the sensors) yet flies the clean run
+    filtered = simulate(RunParams(controller=controller, estimator="kalman", sensor_snr_db=90.0,
+                                  thruster_snr_db=90.0)).metrics
+    raw = simulate(RunParams(controller=controller, sensor_snr_db=90.0, thruster_snr_db=90.0)).metrics
+    assert filtered != raw
+    for m in ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "fuel_kg"):
+        assert filtered[m] == pytest.approx(clean[m], rel=0.05), m
+
+
+@pytest.mark.parametrize("text,key", [
+    ('[controller]\nestimator = "kalmann"\n', "controller.estimator"),
+    ("[controller]\nkalman_accel_m_s2 = 0.0\n", "controller.kalman_accel_m_s2"),
+    ("[controller]\nkalman_ang_accel_rad_s2 = -1.0\n", "controller.kalman_ang_accel_rad_s2"),
+])
+def test_bad_estimator_options_exit_2_naming_the_key(tmp_path, capsys, text, key):
+    spec = tmp_path / "bad.toml"
+    spec.write_text('[study]\nname = "bad"\n' + text)
+    assert main(["expand", str(spec)]) == 2
+    assert key in capsys.readouterr().err
+    assert not (tmp_path / "data").exists()

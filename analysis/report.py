@@ -255,16 +255,16 @@ def snr_limits_section(a: Analysis) -> list[str]:
     t = a.snr_limits
     if t.empty:
         return []
-    others = [c for c in a.case_cols if c != "snr_db"]
-    cells = t.assign(cell=with_interval(t, "p_fail", "p_fail_lo", "p_fail_hi", "p"))
-    wide = cells.pivot_table(index=others or None, columns="snr_db", values="cell", aggfunc="first", sort=False)
+    keys = [c for c in a.case_cols if c != "snr_db"] or ["cases"]
+    cells = t.assign(cell=with_interval(t, "p_fail", "p_fail_lo", "p_fail_hi", "p"), cases="all")
+    wide = cells.pivot_table(index=keys, columns="snr_db", values="cell", aggfunc="first", sort=False)
     wide = wide[sorted(wide.columns, reverse=True)]
     wide.columns = [f"{fmt(c)} dB" for c in wide.columns]
-    floor = cells.groupby(others, sort=False)["meets_down_to_db"].first() if others else cells["meets_down_to_db"].iloc[:1]
+    floor = cells.groupby(keys, sort=False)["meets_down_to_db"].first().reindex(wide.index)
     wide.insert(0, "meets down to (dB)", floor.map(fmt).to_numpy())
     return ["## Where each combination meets the requirements", "",
             "P(fail) [exact 95%] per SNR; 'meets down to' is the lowest SNR down to which no run failed at "
-            "any level (empty: one failed at the highest).", "", md(wide.reset_index() if others else wide), ""]
+            "any level (empty: one failed at the highest).", "", md(wide.reset_index()), ""]
 
 
 def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:

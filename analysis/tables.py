@@ -106,8 +106,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         if spec.sensitivity else pd.DataFrame(),
         stopping=stopping_table(spec, runs) if spec.stopping else pd.DataFrame(),
         **adaptive_tables(spec, runs), dispersed=dispersed,
-        options=in_sweep_order(option_effects(runs, summ, cases), doc.get("sweep")) if not spec.adaptive
-        else pd.DataFrame(),
+        options=option_effects(runs, summ, cases) if not spec.adaptive else pd.DataFrame(),
         snr_limits=snr_limits(summ, cases) if not spec.adaptive else pd.DataFrame(),
         rare_metric=spec.rare_event.conditions[0][0] if spec.rare_event else "")
 

@@ -1,8 +1,6 @@
 """The Kalman filter of MODEL.md ("state estimator") against a matrix transcription and scipy's
 steady state, and what it does to whole runs."""
 
-import math
-
 import numpy as np
 import pytest
 import scipy.linalg
@@ -12,13 +10,16 @@ from hypothesis import strategies as st
 import reference_model as ref
 from pipeline.cli import main
 from pipeline.sim import RunParams, simulate
-from pipeline.sim.estimator import COV, EST, SIZE, axis_states, filter_measurement
+from pipeline.sim.estimator import COV, EST, INPUT, SIZE, axis_states, filter_measurement, set_inputs
+from pipeline.sim.flight import prepare, timing
+from pipeline.sim.kernel import measurement_variances
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 T = 0.1  # the attitude period
 
 
 def covariance(f: np.ndarray, axis: int) -> np.ndarray:
+    """Axis ``axis``'s 2 x 2 covariance, from the three numbers the filter keeps."""
     p11, p12, p22 = f[COV + 3 * axis:COV + 3 * axis + 3]
     return np.array([[p11, p12], [p12, p22]])
 
@@ -36,7 +37,7 @@ def test_the_filter_is_six_independent_two_state_kalman_filters(seed, q_accel, q
     states = [(truth[list(axis_states(a))], np.diag(variances[list(axis_states(a))])) for a in range(6)]
     for _ in range(15):
         inputs = rng.normal(size=6)
-        f[30:36] = inputs
+        f[INPUT:INPUT + 6] = inputs
         measured = rng.normal(size=12) * 3.0
         meas = measured.copy()
         filter_measurement(f, meas, variances, T, q_accel, q_angular, False)
@@ -67,6 +68,50 @@ def test_the_covariance_converges_to_scipys_steady_state():
         np.testing.assert_allclose(covariance(f, axis), posterior, rtol=1e-9)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=10, max_size=10), st.floats(1000.0, 30000.0))
+def test_the_inputs_are_what_the_commanded_thrust_and_moments_do(v, u1):
+    eta, w, moments = np.array(v[0:3]) * [1.2, 1.2, 3.0], np.array(v[3:6]), np.array(v[6:9]) * 500.0
+    mass, gravity, inertia = 2000.0 * (1.0 + 0.2 * v[9]), 3.711, np.array([1500.0, 1600.0, 2250.0])
+    f = np.zeros(SIZE)
+    f[EST + 6:EST + 9], f[EST + 9:EST + 12] = eta, w
+    set_inputs(f, u1, moments, mass, gravity, inertia)
+    accel = u1 / mass * ref.rotation(eta)[:, 2] - np.array([0.0, 0.0, gravity])
+    alpha = (moments - np.cross(w, inertia * w)) / inertia
+    np.testing.assert_allclose(f[INPUT:INPUT + 6], np.concatenate([accel, alpha]), rtol=1e-12, atol=1e-12)
+
+
+def test_the_measurement_variances_come_from_the_measured_groups_and_the_absolute_sigmas():
+    meas = np.arange(1.0, 13.0)
+    relative = np.array([1e-2, 1e-3, 0.0, 1e-1, 0.5])
+    absolute = np.array([-1.0, -1.0, -1.0, 0.02, -1.0])  # the rates' absolute sigma overrides SNR
+    out = measurement_variances(meas, relative, absolute, np.empty(12))
+    rms = [np.sqrt(np.mean(meas[3 * g:3 * g + 3] ** 2)) for g in range(3)]
+    expected = np.repeat([(1e-2 * rms[0]) ** 2, (1e-3 * rms[1]) ** 2, 0.0, 0.02 ** 2], 3)
+    np.testing.assert_allclose(out, expected, rtol=1e-14)
+
+
+def test_each_process_noise_reaches_its_own_filters():
+    p = RunParams(estimator="kalman", kalman_accel_m_s2=0.3, kalman_ang_accel_rad_s2=0.05)
+    assert list(prepare(p, timing(p, 0))["estimator"]) == [1.0, 0.3, 0.05]
+    base = dict(controller="geometric", sensor_snr_db=30.0, thruster_snr_db=30.0, seed=1)
+    raw = simulate(RunParams(**base)).metrics
+
+    def flown(q_accel: float, q_angular: float) -> dict:
+        return simulate(RunParams(**base, estimator="kalman", kalman_accel_m_s2=q_accel,
+                                  kalman_ang_accel_rad_s2=q_angular)).metrics
+
+    # a huge process noise trusts the sensors: the filters pass the measurement through
+    assert flown(1e6, 1e6)["mse_z"] == pytest.approx(raw["mse_z"], rel=1e-3)
+    assert flown(1e6, 0.1)["mse_z"] == pytest.approx(raw["mse_z"], rel=0.02)  # position filters off
+    assert flown(0.1, 1e6)["mse_z"] <= 0.5 * raw["mse_z"]  # position filters on, attitude ones off
+
+
+def test_the_filter_works_on_absolute_sensor_sigmas():
+    noisy = RunParams(controller="geometric", position_sigma_m=0.3, seed=1)
+    assert simulate(noisy.replace(estimator="kalman")).metrics["mse_z"] <= 0.5 * simulate(noisy).metrics["mse_z"]
+
+
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_the_filter_at_least_halves_mse_z_at_30_db_and_below(controller):
     for snr in (30.0, 20.0):
@@ -77,7 +122,16 @@ def test_the_filter_at_least_halves_mse_z_at_30_db_and_below(controller):
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_the_filter_changes_a_noise_free_run_by_less_than_5_percent(controller):
+def test_the_filter_lowers_the_lateral_error_and_the_oscillation_at_20_db(controller):
+    def mean(estimator: str, metric: str) -> float:
+        return np.mean([simulate(RunParams(controller=controller, sensor_snr_db=20.0, thruster_snr_db=20.0,
+                                           estimator=estimator, seed=s)).metrics[metric] for s in range(4)])
+    for metric in ("mse_x", "mse_y", "osc_tilt_deg", "fuel_kg"):
+        assert mean("kalman", metric) < mean("none", metric), metric
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_filter_leaves_a_noise_free_run_and_changes_a_90_db_run_by_less_than_5_percent(controller):
     clean = simulate(RunParams(controller=controller)).metrics
     assert simulate(RunParams(controller=controller, estimator="kalman")).metrics == clean  # exact sensors
     # at 90 dB the filter is at work (it weighs its model against the sensors) yet flies the clean run

@@ -47,6 +47,30 @@ def test_an_option_is_compared_with_the_papers_value_per_replicate():
     assert b["p_fail_on"] == pytest.approx(1 / 12) and b["p_fail_off"] == 0.0
 
 
+def test_a_combination_where_no_replicate_pairs_keeps_its_row_with_empty_changes():
+    runs = option_runs()
+    lost = (runs["controller"] == "b") & (runs["estimator"] == "kalman")
+    runs.loc[lost, "status"], runs.loc[lost, "mse_z"] = "diverged", math.nan
+    cases = ["controller", "estimator"]
+    t = option_effects(runs, summary(runs, cases, REQ), cases).set_index("controller")
+    assert list(t.index) == ["a", "b"]
+    assert math.isnan(t.loc["b", "mse_z_change"]) and t.loc["b", "p_fail_on"] == 1.0
+    everything = runs.assign(status="diverged")  # nothing pairs anywhere: still a table, no crash
+    t = option_effects(everything, summary(everything, cases, REQ), cases)
+    assert len(t) == 2 and t["mse_z_change"].isna().all() and (t["p_fail_on"] == 1.0).all()
+
+
+def test_the_values_of_an_option_come_in_sweep_order_and_alone_it_is_one_row_each():
+    rows = [{"ki_z": ki, "replicate": r, "random": True, "status": "ok", "mse_x": 1.0, "mse_y": 1.0,
+             "mse_z": 1.0 / (1.0 + 10 * ki) + 0.01 * r, "fuel_kg": 300.0, "max_tilt_deg": 20.0}
+            for ki in (0.2, 0.0, 0.05) for r in range(5)]
+    runs = pd.DataFrame(rows)
+    s = summary(runs, ["ki_z"], REQ, {"ki_z": [0.0, 0.05, 0.2]})
+    t = option_effects(runs, s, ["ki_z"])
+    assert list(t["on"]) == [0.05, 0.2] and (t["off"] == 0.0).all()
+    assert t["mse_z_change"].to_numpy() == pytest.approx([1 / 1.5 - 1, 1 / 3 - 1])
+
+
 def test_no_option_swept_gives_no_table():
     runs = option_runs()
     runs = runs[runs["estimator"] == "none"]
@@ -96,3 +120,14 @@ def test_a_filter_study_reports_its_snr_floors_and_what_the_filter_buys(write_sp
                     "### `estimator = kalman` against `estimator = none`"):
         assert heading in report
     assert "without the filter, whose dynamics the linearised loops leave out" in report
+
+
+def test_the_report_gives_the_snr_floor_of_a_study_that_sweeps_only_the_snr():
+    from types import SimpleNamespace
+
+    from analysis.report import snr_limits_section
+
+    s = summary_of({math.inf: 0, 40.0: 0, 20.0: 3}).drop(columns="controller")
+    lines = snr_limits_section(SimpleNamespace(snr_limits=snr_limits(s, ["snr_db"]), case_cols=["snr_db"]))
+    row = next(line for line in "\n".join(lines).splitlines() if line.startswith("| all"))
+    assert [c.strip() for c in row.strip("|").split("|")][:2] == ["all", "40"]

@@ -48,6 +48,7 @@ VALUES = {  # parameter: strategy of one valid value
     "thrust_max_n": grid(2500.0, 3500.0), "engine_cant_deg": grid(10.0, 30.0),
     "gravity_m_s2": grid(3.0, 4.0), "dynamics_hz": st.sampled_from([500, 1000]),
     "estimator": st.sampled_from(["none", "kalman"]), "kalman_accel_m_s2": grid(0.01, 1.0),
+    "kalman_ang_accel_rad_s2": grid(0.01, 1.0),
 }
 DISPERSIONS = {  # parameter: its valid distributions
     "mass_scale": st.sampled_from([{"dist": "uniform", "low": 0.9, "high": 1.1},

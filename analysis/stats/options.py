@@ -9,6 +9,8 @@ run failed.
 
 from __future__ import annotations
 
+import math
+
 import pandas as pd
 
 from analysis.stats.paired import paired
@@ -18,32 +20,50 @@ BOUGHT = ("mse_x", "mse_y", "mse_z", "fuel_kg", "max_tilt_deg")
 
 
 def option_effects(runs: pd.DataFrame, summary: pd.DataFrame, case_cols: list[str]) -> pd.DataFrame:
-    """Per swept option, value other than the paper's, and combination of the other swept values:
-    the paired mean change (on - off) of each metric in BOUGHT with its 95% t interval, and P(fail)
-    on and off with their exact intervals."""
+    """Per swept option, value other than the paper's (in sweep order) and combination of the other
+    swept values: the paired mean change (on - off) of each metric in BOUGHT with its 95% t
+    interval (empty where no replicate ended ok both ways), and P(fail) on and off with their exact
+    intervals. ``summary`` is the per-case summary, in sweep order."""
     rows = []
     for option, off in OPTIONS.items():
-        if option not in case_cols or off not in set(runs[option]):
+        if option not in case_cols or off not in set(summary[option]):
             continue
         others = [c for c in case_cols if c != option]
-        for on in (v for v in dict.fromkeys(runs[option]) if v != off):
-            diffs = pd.concat([paired(runs, case_cols, option, m, [on, off]) for m in BOUGHT], ignore_index=True)
-            for key, g in (diffs.groupby(others, sort=False) if others else [((), diffs)]):
-                key = key if isinstance(key, tuple) else (key,)
-                where = dict(zip(others, key))
-                row = {**where, "option": option, "on": on, "off": off}
-                for _, d in g.iterrows():
-                    m = d["metric"]
-                    row.update({f"{m}_change": d["mean_diff"], f"{m}_change_lo": d["mean_diff_lo"],
-                                f"{m}_change_hi": d["mean_diff_hi"]})
-                for side, value in (("on", on), ("off", off)):
-                    s = summary[(summary[option] == value)]
-                    for c, v in where.items():
-                        s = s[s[c] == v]
-                    row.update({f"p_fail_{side}": s["p_fail"].iloc[0], f"p_fail_{side}_lo": s["p_fail_lo"].iloc[0],
-                                f"p_fail_{side}_hi": s["p_fail_hi"].iloc[0]})
-                rows.append(row)
+        places = summary[others].drop_duplicates().to_dict("records") if others else [{}]
+        for on in (v for v in dict.fromkeys(summary[option]) if v != off):
+            changes = pd.concat([paired(runs, case_cols, option, m, [on, off]) for m in BOUGHT], ignore_index=True)
+            for where in places:
+                rows.append({**where, "option": option, "on": on, "off": off, **change_cells(changes, where),
+                             **fail_cells(summary, option, on, off, where)})
     return pd.DataFrame(rows)
+
+
+def matching(table: pd.DataFrame, where: dict) -> pd.DataFrame:
+    """The rows of ``table`` with the given values in the given columns."""
+    for column, value in where.items():
+        table = table[table[column] == value]
+    return table
+
+
+def change_cells(changes: pd.DataFrame, where: dict) -> dict[str, float]:
+    """<metric>_change, _lo, _hi of one combination, from ``paired``'s rows (NaN where none paired)."""
+    cells = {}
+    mine = matching(changes, where) if not changes.empty else changes
+    for m in BOUGHT:
+        row = mine[mine["metric"] == m] if not mine.empty else mine
+        for suffix, column in (("", "mean_diff"), ("_lo", "mean_diff_lo"), ("_hi", "mean_diff_hi")):
+            cells[f"{m}_change{suffix}"] = float(row[column].iloc[0]) if not row.empty else math.nan
+    return cells
+
+
+def fail_cells(summary: pd.DataFrame, option: str, on: object, off: object, where: dict) -> dict[str, float]:
+    """P(fail) with its exact interval, with the option on and off, for one combination."""
+    cells = {}
+    for side, value in (("on", on), ("off", off)):
+        s = matching(summary[summary[option] == value], where)
+        for suffix in ("", "_lo", "_hi"):
+            cells[f"p_fail_{side}{suffix}"] = float(s[f"p_fail{suffix}"].iloc[0])
+    return cells
 
 
 def snr_limits(summary: pd.DataFrame, case_cols: list[str]) -> pd.DataFrame:

@@ -6,8 +6,7 @@ removed) and angle and rate of roll, pitch, yaw (input: the commanded angular ac
 Each axis measures both of its states, with the variances of the run's sensor noise; its
 process noise is a white acceleration of spec-given sigma (continuous-time model: its Q is full
 rank, so an exact rate measurement never dictates the angle, whose kinematics the per-axis
-model only approximates). The
-equations are written out in docs/choices.md ("State estimator").
+model only approximates). The equations are written out in docs/choices.md ("State estimator").
 """
 
 from __future__ import annotations
@@ -99,4 +98,3 @@ def set_inputs(f: np.ndarray, u1: float, moments: np.ndarray, mass: float, gravi
     gyro = np.cross(w, jw)
     for i in range(3):
         f[INPUT + 3 + i] = (moments[i] - gyro[i]) / inertia[i]
-

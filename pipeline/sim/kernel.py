@@ -7,8 +7,9 @@ lane's controller on its own. A run's numbers are those it gets flown alone.
 
 Timing (MODEL.md): at step k the attitude loop updates when k is a multiple of
 ``steps_per_attitude`` and the position loop, first, when k is a multiple of
-``steps_per_position``; both read the one measurement drawn at that instant,
-and their outputs are held until the next update. The engine wrench is
+``steps_per_position``; both read the one measurement drawn at that instant
+(with ``estimator = "kalman"``, the filter's estimate after it folds that
+measurement in), and their outputs are held until the next update. The engine wrench is
 computed only when the thrusts change.
 """
 

@@ -203,8 +203,9 @@ def margins_section(a: Analysis) -> list[str]:
              "at which the closed loop's spectral radius reaches 1 (bisection); python-control's "
              "`stability_margins` value is shown beside it (gm_db_control): for the loops whose phase "
              "crosses -180 deg at the Nyquist frequency it returns ~1e-10, a known pitfall."
-             + (" The loops are those of the raw measurement: runs with `estimator = kalman` get the margins "
-                "of their plant and gains without the filter, whose dynamics the linearised loops leave out."
+             + (" The loops of runs with `estimator = kalman` carry the filter at its steady-state gain for the "
+                "run's noise levels on the nominal trajectory; their phase margins come from the loop's frequency "
+                "response (its transfer has nearly cancelling pole-zero pairs)."
                 if "estimator" in a.runs and (a.runs["estimator"] == "kalman").any() else ""), "",
              md(per_loop), "",
              "### Margins against outcomes (phase-margin bands)", "", md(a.pm_bands), "",

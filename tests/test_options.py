@@ -119,7 +119,11 @@ def test_a_filter_study_reports_its_snr_floors_and_what_the_filter_buys(write_sp
     for heading in ("## Where each combination meets the requirements", "## What each option buys",
                     "### `estimator = kalman` against `estimator = none`"):
         assert heading in report
-    assert "without the filter, whose dynamics the linearised loops leave out" in report
+    assert "carry the filter at its steady-state gain" in report
+    margins = pd.read_parquet(store / "analysis" / "margins.parquet").merge(
+        pd.read_parquet(store / "runs")[["run_id", "estimator", "snr_db"]], on="run_id")
+    z = margins[(margins["loop"] == "z") & (margins["snr_db"] == 20.0)].groupby("estimator")["pm_deg"].first()
+    assert z["kalman"] < z["none"] - 2.0  # the filter's lag costs the vertical loop phase at 20 dB
 
 
 def test_the_report_gives_the_snr_floor_of_a_study_that_sweeps_only_the_snr():

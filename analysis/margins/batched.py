@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from analysis.margins.compute import loop_margins
 from analysis.margins.grid import GAIN_CEILING, disk_grid, refined
 from analysis.margins.loops import Loop
 
@@ -182,10 +183,14 @@ def stack_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
 
 
 def many_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
-    """``compute.loop_margins`` of every loop, stacked by state size."""
+    """``compute.loop_margins`` of every loop, stacked by state size; a loop whose transfer has
+    cancelling pole-zero pairs (a filter's) goes to ``compute.loop_margins`` alone."""
     out: list[dict | None] = [None] * len(loops)
-    for n in sorted({l.A.shape[0] for l in loops}):
-        idx = [i for i, l in enumerate(loops) if l.A.shape[0] == n]
+    for i, loop in enumerate(loops):
+        if loop.cancelling:
+            out[i] = loop_margins(loop)
+    for n in sorted({l.A.shape[0] for l in loops if not l.cancelling}):
+        idx = [i for i, l in enumerate(loops) if l.A.shape[0] == n and not l.cancelling]
         for i, m in zip(idx, stack_margins([loops[i] for i in idx])):
             out[i] = m
     return out

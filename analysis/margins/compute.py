@@ -63,6 +63,20 @@ def disk_margin(L: control.StateSpace, T: float, crossovers: tuple[float, ...]) 
     return float(min(alphas[k], control.disk_margins(L, refined(grid, k))[0]))
 
 
+FRD_POINTS = 3000  # log-spaced up to the Nyquist frequency: crossovers to within 0.01 deg (tests)
+
+
+def frequency_response(loop: Loop) -> control.FrequencyResponseData:
+    """L(e^(jwT)) = K (zI - A)^-1 B on a log grid up to pi/T, as python-control frequency-response
+    data: for loops whose transfer has cancelling pole-zero pairs (a filter's), where the roots of
+    its polynomials, which ``stability_margins`` would take, lose the crossings."""
+    w = np.geomspace(1e-3, np.pi / loop.T, FRD_POINTS, endpoint=False)
+    n = len(loop.A)
+    resolvent = np.exp(1j * w * loop.T)[:, None, None] * np.eye(n) - loop.A
+    L = (loop.K @ np.linalg.solve(resolvent, np.broadcast_to(loop.B, (len(w), n, 1))))[:, 0, 0]
+    return control.frd(L, w, dt=loop.T)
+
+
 def loop_margins(loop: Loop) -> dict[str, float | bool]:
     """gm_db, pm_deg, crossovers, delay and disk margins and stability of one loop."""
     L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)
@@ -71,7 +85,8 @@ def loop_margins(loop: Loop) -> dict[str, float | bool]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the library warns on the very cases it gets wrong
         # on a transfer function: the library's own state-space conversion costs as much again
-        gm_lib, pm, _, _, wgc, _ = control.stability_margins(control.tf(num[0], den, dt=loop.T))
+        data = frequency_response(loop) if loop.cancelling else control.tf(num[0], den, dt=loop.T)
+        gm_lib, pm, _, _, wgc, _ = control.stability_margins(data)
     factor, wpc = gain_margin(loop)
     pm = float(pm) if np.isfinite(pm) else math.nan
     wgc = float(wgc) if np.isfinite(wgc) and wgc > 0 else math.nan

@@ -20,12 +20,15 @@ LOOPS = ("roll", "pitch", "yaw", "z", "x", "y")
 
 @dataclass(frozen=True)
 class Loop:
-    """x+ = A x + B u, u = -K x, sampled every T seconds."""
+    """x+ = A x + B u, u = -K x, sampled every T seconds. ``cancelling``: the loop transfer has
+    pole-zero pairs that (nearly) cancel, a filter's modes: its margins come from its frequency
+    response, not from its polynomials' roots (compute.py)."""
 
     A: np.ndarray
     B: np.ndarray
     K: np.ndarray
     T: float
+    cancelling: bool = False
 
     def closed(self, gain: float = 1.0) -> np.ndarray:
         """The closed-loop matrix with the loop gain scaled by ``gain``."""
@@ -41,17 +44,18 @@ def zoh(Ac: np.ndarray, Bc: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarra
     return E[:n, :n], E[:n, n:]
 
 
-def with_integral(A: np.ndarray, B: np.ndarray, K: np.ndarray, ki: float, T: float, scale: float = 1.0) -> Loop:
-    """The loop with integral action on its first state (the position error, -x at regulation):
-    I_k = I_(k-1) - T x_k by the rectangle rule, and u = -K s + scale ki I_k (MODEL.md). With the
-    state s = (states, I_(k-1)): u = -(K + scale ki T e_1) s + scale ki I_(k-1)."""
+def with_integral(A: np.ndarray, B: np.ndarray, K: np.ndarray, ki: float, T: float, scale: float = 1.0,
+                  index: int = 0, cancelling: bool = False) -> Loop:
+    """The loop with integral action on state ``index`` (the position, or its estimate: -error at
+    regulation): I_k = I_(k-1) - T x_k by the rectangle rule, and u = -K s + scale ki I_k (MODEL.md).
+    With the state s = (states, I_(k-1)): u = -(K + scale ki T e_index) s + scale ki I_(k-1)."""
     n = len(A)
     A2 = np.zeros((n + 1, n + 1))
-    A2[:n, :n], A2[n, 0], A2[n, n] = A, -T, 1.0
+    A2[:n, :n], A2[n, index], A2[n, n] = A, -T, 1.0
     B2 = np.vstack([B, [[0.0]]])
     K2 = np.hstack([K, [[-scale * ki]]])
-    K2[0, 0] += scale * ki * T
-    return Loop(A2, B2, K2, T)
+    K2[0, index] += scale * ki * T
+    return Loop(A2, B2, K2, T, cancelling)
 
 
 def double_integrator(gain: float, kp: float, kd: float, T: float, ki: float = 0.0) -> Loop:
@@ -88,7 +92,12 @@ def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: f
 
 
 def run_loops(p: dict[str, float]) -> dict[str, Loop]:
-    """The six loops of one run from its stored columns (nominal values, scales, gains, rates)."""
+    """The six loops of one run from its stored columns (nominal values, scales, gains, rates);
+    with the Kalman filter on, those of ``filtered.py``."""
+    if p.get("estimator", "none") == "kalman":
+        from analysis.margins.filtered import filtered_loops  # it builds on this module
+
+        return filtered_loops(p)
     j_ratio = [1.0 / p["inertia_scale_xx"], 1.0 / p["inertia_scale_yy"], 1.0 / p["inertia_scale_zz"]]
     m_ratio = 1.0 / p["mass_scale"]
     T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]

@@ -15,6 +15,10 @@ from analysis.margins.loops import run_loops
 PLANT_COLUMNS = ["inertia_scale_xx", "inertia_scale_yy", "inertia_scale_zz", "mass_scale", "attitude_hz",
                  "position_hz", "gravity_m_s2", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "kp_z", "kd_z",
                  "kp_xy", "kd_xy", "ki_xy", "ki_z"]
+# and, for the runs that fly the Kalman filter, what sets its steady-state gain (filtered.py)
+FILTER_COLUMNS = ["estimator", "kalman_accel_m_s2", "kalman_ang_accel_rad_s2", "noise_model", "sensor_snr_db",
+                  "position_sigma_m", "velocity_sigma_m_s", "angle_sigma_rad", "rate_sigma_rad_s", "trajectory",
+                  "radius_m", "period_s", "altitude_m"]
 PLANTS_PER_PROCESS = 2000  # fewer plants take under a second in this process: no worker start-up to pay
 MARGIN_COLUMNS = ["run_id", "loop", "gm_db", "gm_db_control", "pm_deg", "wgc_rad_s", "wpc_rad_s",
                   "delay_margin_s", "disk_margin", "stable", "meets_requirement"]
@@ -28,14 +32,26 @@ def plant_margins(plants: list[dict]) -> list[dict]:
                 for (plant, name, _), m in zip(keys, many_margins([k[2] for k in keys]))]
 
 
+def plant_rows(runs: pd.DataFrame) -> pd.DataFrame:
+    """run_id and the columns the loops depend on; the filter's columns blank for the runs that
+    do not fly it (a store of older code has no estimator column: none do), so their plants
+    group as before."""
+    valid = runs[["run_id", *PLANT_COLUMNS]].copy()
+    filtered = runs["estimator"] == "kalman" if "estimator" in runs else pd.Series(False, index=runs.index)
+    for c in FILTER_COLUMNS:
+        column = runs[c] if c in runs else pd.Series(None, index=runs.index, dtype=object)
+        valid[c] = column.astype(object).where(filtered, None)
+    return valid
+
+
 def margins_table(runs: pd.DataFrame, gm_min_db: float = 6.0, pm_min_deg: float = 30.0,
             jobs: int = 2) -> pd.DataFrame:
     """One row per run and loop (``MARGIN_COLUMNS``); a loop meets the requirement when it is
     stable with GM >= gm_min_db and PM >= pm_min_deg. Runs without parameters are left out."""
-    valid = runs.dropna(subset=PLANT_COLUMNS)[["run_id", *PLANT_COLUMNS]].copy()
+    valid = plant_rows(runs.dropna(subset=PLANT_COLUMNS))
     if valid.empty:
         return pd.DataFrame(columns=MARGIN_COLUMNS)
-    valid["plant"] = valid.groupby(PLANT_COLUMNS, sort=False).ngroup()
+    valid["plant"] = valid.groupby(PLANT_COLUMNS + FILTER_COLUMNS, sort=False, dropna=False).ngroup()
     plants = valid.drop_duplicates("plant").drop(columns="run_id").to_dict("records")
     if jobs == 1 or len(plants) < PLANTS_PER_PROCESS:
         parts = [plant_margins(plants)]

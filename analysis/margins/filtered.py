@@ -1,0 +1,188 @@
+"""The linearised loops of a run that flies the Kalman filter (MODEL.md, state estimator).
+
+The controllers act on the filter's estimate, so each loop's state gains the
+estimate: the filter runs at the attitude rate with its steady-state gain
+(scipy's discrete Riccati solution), its measurement variances those of the
+run's noise levels on the nominal trajectory's signals, and its inputs the
+commanded accelerations (the held command itself for the vertical loop, g times
+the estimated tilt for the lateral ones). Broken at the plant input as the raw
+loops are (``loops.py``); with exact sensors the gain is the identity and each
+loop is the raw loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+from analysis.margins.loops import Loop, double_integrator, with_integral, zoh
+from analysis.margins.loops import lateral as raw_lateral
+
+
+def white_acceleration(T: float, q: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """F, G and Q of one filter axis (pipeline/sim/estimator.py): value and rate over period T."""
+    F = np.array([[1.0, T], [0.0, 1.0]])
+    G = np.array([[T * T / 2.0], [T]])
+    Q = q * q * np.array([[T ** 4 / 3.0, T ** 3 / 2.0], [T ** 3 / 2.0, T * T]])
+    return F, G, Q
+
+
+def steady_gain(T: float, q: float, r_value: float, r_rate: float) -> np.ndarray:
+    """The filter's steady-state gain K = P (P + R)^-1, P the prior covariance that solves the
+    discrete Riccati equation; the identity when both measurements are exact."""
+    if r_value == 0.0 and r_rate == 0.0:
+        return np.eye(2)
+    F, _, Q = white_acceleration(T, q)
+    R = np.diag([r_value, r_rate])
+    P = solve_discrete_are(F.T, np.eye(2), Q, R)
+    return P @ np.linalg.inv(P + R)
+
+
+def nominal_signal_rms(p: dict) -> tuple[float, float, float, float]:
+    """The rms of the four measured groups (position, velocity, Euler angles, body rates) on the
+    nominal trajectory: a circle of radius r at rate w and altitude h tilts the vehicle by
+    atan(r w^2 / g), that tilt turning at w; hover keeps only the altitude."""
+    h = p["altitude_m"]
+    if p.get("trajectory", "circle") != "circle":
+        return h / math.sqrt(3.0), 0.0, 0.0, 0.0
+    r, w = p["radius_m"], 2.0 * math.pi / p["period_s"]
+    tilt = math.atan(r * w * w / p["gravity_m_s2"])
+    return (math.sqrt((r * r + h * h) / 3.0), r * w / math.sqrt(3.0), tilt / math.sqrt(3.0),
+            tilt * w / math.sqrt(3.0))
+
+
+def measurement_variances(p: dict) -> tuple[float, float, float, float]:
+    """The variance of each measured group for the filter: its absolute sigma where set, else
+    10^(-SNR/20) times the group's nominal rms; zero under process noise (exact sensors)."""
+    if p.get("noise_model", "measurement") == "process":
+        return 0.0, 0.0, 0.0, 0.0
+    snr = p["sensor_snr_db"]
+    relative = 0.0 if math.isinf(snr) else 10.0 ** (-snr / 20.0)
+    absolute = [p.get(k) for k in ("position_sigma_m", "velocity_sigma_m_s", "angle_sigma_rad", "rate_sigma_rad_s")]
+    out = []
+    for sigma, rms in zip(absolute, nominal_signal_rms(p)):
+        s = sigma if sigma is not None and not (isinstance(sigma, float) and math.isnan(sigma)) else relative * rms
+        out.append(s * s)
+    return tuple(out)
+
+
+def attitude(gain: float, kp: float, kd: float, T: float, Kf: np.ndarray) -> Loop:
+    """Angle and rate of gain / s^2 under PD on the filtered (angle, rate); state (x, x^). Exact
+    sensors (K = I) make the estimate the state: the raw loop."""
+    if exact(Kf):
+        return double_integrator(gain, kp, kd, T)
+    F, G, _ = white_acceleration(T, 0.0)
+    K = np.array([[kp, kd]])
+    I = np.eye(2)
+    A = np.block([[F, np.zeros((2, 2))], [Kf @ F, (I - Kf) @ (F - G @ K)]])
+    B = np.vstack([gain * G, Kf @ (gain * G)])
+    return Loop(A, B, np.hstack([np.zeros((1, 2)), K]), T, cancelling=True)
+
+
+def vertical(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, Kf: np.ndarray,
+             ki: float = 0.0) -> Loop:
+    """Altitude under PD (PID) at T_outer on the estimate of a filter at T_inner, whose input is
+    the held command; lifted exactly to T_outer. State (z, w, z^, w^[, I]); the raw loop when the
+    sensors are exact."""
+    if exact(Kf):
+        return double_integrator(gain, kp, kd, T_outer, ki)
+    F, G, _ = white_acceleration(T_inner, 0.0)
+    I = np.eye(2)
+    # inner state (z, w, z^, w^, c): c the held command, input u the acceleration the plant gets
+    M = np.zeros((5, 5))
+    M[0:2, 0:2] = F
+    M[2:4, 0:2], M[2:4, 2:4], M[2:4, 4:5] = Kf @ F, (I - Kf) @ F, (I - Kf) @ G
+    M[4, 4] = 1.0
+    N = np.vstack([gain * G, Kf @ (gain * G), [[0.0]]])
+    outer = with_integral(np.eye(4), np.zeros((4, 1)), np.array([[0.0, 0.0, kp, kd]]), ki, T_outer, index=2) \
+        if ki > 0 else Loop(np.eye(4), np.zeros((4, 1)), np.array([[0.0, 0.0, kp, kd]]), T_outer)
+    # (the outer loop's A is a placeholder: its first four rows are the lifted map below)
+    n_s = len(outer.A)
+    E = np.vstack([np.eye(4, n_s), -outer.K])  # outer state -> inner state, with c = -K s
+    n = int(round(T_outer / T_inner))
+    Mn = np.linalg.matrix_power(M, n)
+    A2 = outer.A.copy()
+    A2[:4, :] = Mn[:4] @ E
+    B2 = np.zeros((n_s, 1))
+    B2[:4] = sum(np.linalg.matrix_power(M, j) @ N for j in range(n))[:4]
+    return Loop(A2, B2, outer.K, T_outer, cancelling=True)
+
+
+def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: float, kp_xy: float,
+            kd_xy: float, gravity: float, T_inner: float, T_outer: float, Kf_position: np.ndarray,
+            Kf_angle: np.ndarray, ki_xy: float = 0.0) -> Loop:
+    """Lateral position at T_outer on its filtered estimate, in series with the attitude loop on
+    its own filtered estimate at T_inner; the position filter's input is g times the estimated
+    tilt. State (x, v, angle, rate, x^, v^, angle^, rate^[, I]), lifted as ``loops.lateral``; an
+    estimate of exact sensors is its state, and leaves the loop (all of them: the raw loop)."""
+    if exact(Kf_position) and exact(Kf_angle):
+        return raw_lateral(attitude_gain, accel_per_rad, kp_att, kd_att, kp_xy, kd_xy, gravity, T_inner, T_outer,
+                           ki_xy)
+    Ac = np.zeros((4, 4))
+    Ac[0, 1], Ac[1, 2], Ac[2, 3] = 1.0, accel_per_rad, 1.0
+    Ad, Bd = zoh(Ac, np.array([[0.0], [0.0], [0.0], [attitude_gain]]), T_inner)
+    F, G, _ = white_acceleration(T_inner, 0.0)
+    I = np.eye(2)
+    alpha = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -kp_att, -kd_att]])  # commanded alpha, less kp theta_d
+    phys = np.hstack([Ad, np.zeros((4, 4))]) + Bd @ alpha
+    M = np.zeros((8, 8))
+    M[0:4] = phys
+    M[4:6] = (Kf_position @ phys[0:2]) + np.hstack([np.zeros((2, 4)), (I - Kf_position) @ F, np.zeros((2, 2))])
+    M[4:6, 6:7] += (I - Kf_position) @ G * gravity
+    M[6:8] = (Kf_angle @ phys[2:4]) + np.hstack([np.zeros((2, 6)), (I - Kf_angle) @ F]) + (I - Kf_angle) @ G @ alpha
+    N = np.zeros((8, 1))
+    N[0:4] = Bd * kp_att
+    N[4:6] = Kf_position @ N[0:2]
+    N[6:8] = Kf_angle @ N[2:4] + (I - Kf_angle) @ G * kp_att
+    K = np.array([[0.0, 0.0, 0.0, 0.0, kp_xy / gravity, kd_xy / gravity, 0.0, 0.0]])
+    M, N, K, index = without_copies(M, N, K, [exact(Kf_position), exact(Kf_angle)])
+    n = int(round(T_outer / T_inner))
+    A2 = np.linalg.matrix_power(M, n)
+    B2 = sum(np.linalg.matrix_power(M, j) @ N for j in range(n))
+    if ki_xy > 0:
+        return with_integral(A2, B2, K, ki_xy, T_outer, 1.0 / gravity, index=index, cancelling=True)
+    return Loop(A2, B2, K, T_outer, cancelling=True)
+
+
+def exact(Kf: np.ndarray) -> bool:
+    """True for the gain of exact sensors: the estimate is the measurement."""
+    return bool(np.array_equal(Kf, np.eye(2)))
+
+
+def without_copies(M: np.ndarray, N: np.ndarray, K: np.ndarray, copies: list[bool]
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The lateral model without the estimates that are copies of their states (position pair
+    first, angle pair second): each reads its state instead, so the loop keeps no mode that the
+    margins' polynomials would see as a cancelling pole and zero at the origin. Also returns
+    where the position estimate went (the integral's state)."""
+    keep = [0, 1, 2, 3] + [i for pair, copy in zip(((4, 5), (6, 7)), copies) if not copy for i in pair]
+    T = np.zeros((8, len(keep)))
+    T[keep, range(len(keep))] = 1.0
+    for (est, state), copy in zip((((4, 5), (0, 1)), ((6, 7), (2, 3))), copies):
+        if copy:
+            T[list(est), list(state)] = 1.0
+    return M[keep] @ T, N[keep], K @ T, 0 if copies[0] else 4
+
+
+def filtered_loops(p: dict) -> dict[str, Loop]:
+    """The six loops of a run that flies the filter, from its stored columns."""
+    j_ratio = [1.0 / p["inertia_scale_xx"], 1.0 / p["inertia_scale_yy"], 1.0 / p["inertia_scale_zz"]]
+    m_ratio = 1.0 / p["mass_scale"]
+    T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]
+    g = p["gravity_m_s2"]
+    r_pos, r_vel, r_ang, r_rate = measurement_variances(p)
+    K_pos = steady_gain(T_att, p["kalman_accel_m_s2"], r_pos, r_vel)
+    K_ang = steady_gain(T_att, p["kalman_ang_accel_rad_s2"], r_ang, r_rate)
+    ki_xy, ki_z = p.get("ki_xy", 0.0), p.get("ki_z", 0.0)
+    return {
+        "roll": attitude(j_ratio[0], p["kp_att"], p["kd_att"], T_att, K_ang),
+        "pitch": attitude(j_ratio[1], p["kp_att"], p["kd_att"], T_att, K_ang),
+        "yaw": attitude(j_ratio[2], p["kp_yaw"], p["kd_yaw"], T_att, K_ang),
+        "z": vertical(m_ratio, p["kp_z"], p["kd_z"], T_att, T_pos, K_pos, ki_z),
+        "x": lateral(j_ratio[1], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos,
+                     K_pos, K_ang, ki_xy),
+        "y": lateral(j_ratio[0], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos,
+                     K_pos, K_ang, ki_xy),
+    }

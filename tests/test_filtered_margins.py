@@ -1,0 +1,131 @@
+"""The linearised loops of runs that fly the Kalman filter (analysis/margins/filtered.py):
+exact sensors give the raw loops, each lifted loop reproduces a step-by-step flight of the compiled
+filter with a linear plant, and the margins come out well-conditioned and as physics expects."""
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy import signal
+
+from analysis.margins.compute import loop_margins
+from analysis.margins.filtered import attitude, lateral, steady_gain, vertical, white_acceleration
+from analysis.margins.loops import run_loops
+from pipeline.sim.estimator import COV, EST, INPUT, SIZE, filter_measurement
+
+T_ATT, T_POS, G = 0.1, 0.5, 3.711
+NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.1, inertia_scale_zz=0.9, mass_scale=1.1,
+               attitude_hz=10, position_hz=2, gravity_m_s2=G, kp_att=4.0, kd_att=3.6, kp_yaw=1.0,
+               kd_yaw=2.0, kp_z=0.64, kd_z=1.44, kp_xy=0.16, kd_xy=0.72, ki_xy=0.0, ki_z=0.0,
+               radius_m=10.0, period_s=30.0, altitude_m=20.0, trajectory="circle", noise_model="measurement",
+               kalman_accel_m_s2=0.1, kalman_ang_accel_rad_s2=0.1)
+
+
+def test_exact_sensors_give_the_raw_loops():
+    raw = run_loops(NOMINAL)
+    for extra in ({"sensor_snr_db": float("inf")}, {"sensor_snr_db": 30.0, "noise_model": "process"}):
+        for name, loop in run_loops({**NOMINAL, "estimator": "kalman", **extra}).items():
+            assert np.array_equal(loop.A, raw[name].A) and np.array_equal(loop.K, raw[name].K), name
+    # noisy positions only: the attitude loops keep the raw measurement, the others carry the filter
+    mixed = run_loops({**NOMINAL, "estimator": "kalman", "sensor_snr_db": float("inf"), "position_sigma_m": 0.3})
+    assert np.array_equal(mixed["roll"].A, raw["roll"].A) and mixed["z"].A.shape == (4, 4)
+
+
+class Filter:
+    """One axis of the compiled filter, started at its steady state (a fixed point of its Riccati
+    recursion, so its gain is the steady one from the first step)."""
+
+    def __init__(self, axis: int, q: float, r: tuple[float, float], estimate: np.ndarray) -> None:
+        F, _, Q = white_acceleration(T_ATT, q)
+        R = np.diag(r)
+        prior = scipy.linalg.solve_discrete_are(F.T, np.eye(2), Q, R)
+        post = prior - prior @ np.linalg.solve(prior + R, prior)
+        self.axis, self.q, self.f = axis, q, np.zeros(SIZE)
+        self.i, self.j = (axis, axis + 3) if axis < 3 else (axis + 3, axis + 6)
+        self.variances = np.full(12, 1e-2)
+        self.variances[[self.i, self.j]] = r
+        self.f[COV + 3 * axis:COV + 3 * axis + 3] = post[0, 0], post[0, 1], post[1, 1]
+        self.f[[EST + self.i, EST + self.j]] = estimate
+
+    def fold(self, state: np.ndarray, u: float) -> np.ndarray:
+        """Predict with the input held over the period just flown, update with the exact state."""
+        self.f[INPUT + self.axis] = u
+        meas = np.zeros(12)
+        meas[[self.i, self.j]] = state
+        filter_measurement(self.f, meas, self.variances, T_ATT, self.q, self.q, False)
+        return self.f[[EST + self.i, EST + self.j]].copy()
+
+
+def test_the_attitude_loop_with_the_filter_is_the_flight_of_the_compiled_filter():
+    gain, kp, kd, q, r = 1 / 1.1, 4.0, 3.6, 0.1, (4e-4, 1e-5)
+    loop = attitude(gain, kp, kd, T_ATT, steady_gain(T_ATT, q, *r))
+    x, est = np.array([0.1, -0.05]), np.array([0.08, 0.0])
+    filt = Filter(3, q, r, est)
+    s = np.concatenate([x, est])
+    for _ in range(30):
+        c = -(kp * est[0] + kd * est[1])
+        x = np.array([x[0] + T_ATT * x[1] + gain * c * T_ATT ** 2 / 2, x[1] + gain * c * T_ATT])
+        est = filt.fold(x, c)
+        s = loop.closed() @ s
+        np.testing.assert_allclose(s, np.concatenate([x, est]), atol=1e-12)
+
+
+@pytest.mark.parametrize("ki", [0.0, 0.2])
+def test_the_vertical_loop_with_the_filter_is_the_flight_of_the_compiled_filter(ki):
+    gain, kp, kd, q, r = 1 / 1.1, 0.64, 1.44, 0.1, (0.04, 1e-3)
+    loop = vertical(gain, kp, kd, T_ATT, T_POS, steady_gain(T_ATT, q, *r), ki)
+    x, est, integral = np.array([0.5, -0.1]), np.array([0.45, -0.08]), 0.3
+    filt = Filter(2, q, r, est)
+    s = np.concatenate([x, est, [integral] if ki else []])
+    for _ in range(12):  # position updates
+        integral -= T_POS * est[0]  # the error is -z at regulation (MODEL.md, integral action)
+        c = -(kp * est[0] + kd * est[1]) + ki * integral
+        for _ in range(5):  # attitude updates: the filter folds each, the command is held
+            x = np.array([x[0] + T_ATT * x[1] + gain * c * T_ATT ** 2 / 2, x[1] + gain * c * T_ATT])
+            est = filt.fold(x, c)
+        s = loop.closed() @ s
+        np.testing.assert_allclose(s, np.concatenate([x, est, [integral] if ki else []]), atol=1e-11)
+
+
+def test_the_lateral_loop_with_the_filter_is_the_flight_of_both_compiled_filters():
+    att_gain, accel, kp, kd, kp_xy, kd_xy = 1 / 1.1, G / 1.1, 4.0, 3.6, 0.16, 0.72
+    q_pos, q_ang, r_pos, r_ang = 0.1, 0.1, (0.04, 1e-3), (4e-4, 1e-5)
+    loop = lateral(att_gain, accel, kp, kd, kp_xy, kd_xy, G, T_ATT, T_POS, steady_gain(T_ATT, q_pos, *r_pos),
+                   steady_gain(T_ATT, q_ang, *r_ang))
+    Ac = np.array([[0, 1, 0, 0], [0, 0, accel, 0], [0, 0, 0, 1], [0, 0, 0, 0.0]])
+    Ad, Bd, *_ = signal.cont2discrete((Ac, np.array([[0], [0], [0], [att_gain]]), np.eye(4), np.zeros((4, 1))),
+                                      T_ATT, method="zoh")
+    x = np.array([1.0, 0.2, 0.03, -0.01])
+    est_pos, est_ang = np.array([0.9, 0.25]), np.array([0.02, 0.0])
+    position, angle = Filter(0, q_pos, r_pos, est_pos), Filter(4, q_ang, r_ang, est_ang)
+    s = np.concatenate([x, est_pos, est_ang])
+    for _ in range(10):
+        theta_d = -(kp_xy * est_pos[0] + kd_xy * est_pos[1]) / G
+        for _ in range(5):
+            alpha = kp * (theta_d - est_ang[0]) - kd * est_ang[1]
+            accel_input = G * est_ang[0]  # u1 / m along the estimated b3, about hover
+            x = Ad @ x + Bd[:, 0] * alpha
+            est_pos, est_ang = position.fold(x[0:2], accel_input), angle.fold(x[2:4], alpha)
+        s = loop.closed() @ s
+        np.testing.assert_allclose(s, np.concatenate([x, est_pos, est_ang]), atol=1e-11)
+
+
+@pytest.mark.parametrize("snr,ki", [(40.0, 0.2), (20.0, 0.0)])
+def test_filtered_margins_agree_with_python_controls_own_frequency_response(snr, ki):
+    loops = run_loops({**NOMINAL, "estimator": "kalman", "sensor_snr_db": snr, "ki_z": ki, "ki_xy": ki / 10})
+    for name, loop in loops.items():
+        ours = loop_margins(loop)
+        w = np.geomspace(1e-3, np.pi / loop.T, 6000, endpoint=False)  # the library evaluates the system
+        gm, pm, _, _, wgc, _ = control.stability_margins(control.frd(control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T), w))
+        assert ours["pm_deg"] == pytest.approx(pm, abs=0.01) and ours["wgc_rad_s"] == pytest.approx(wgc, rel=1e-3), name
+    near_exact = run_loops({**NOMINAL, "estimator": "kalman", "sensor_snr_db": 120.0, "ki_z": ki, "ki_xy": ki / 10})
+    for name, loop in run_loops({**NOMINAL, "ki_z": ki, "ki_xy": ki / 10}).items():
+        assert loop_margins(near_exact[name])["pm_deg"] == pytest.approx(loop_margins(loop)["pm_deg"], abs=0.05), name
+
+
+def test_the_filter_costs_the_vertical_loop_phase_where_it_filters_most():
+    raw = loop_margins(run_loops(NOMINAL)["z"])
+    at = {snr: loop_margins(run_loops({**NOMINAL, "estimator": "kalman", "sensor_snr_db": snr})["z"])
+          for snr in (100.0, 20.0)}
+    assert at[100.0]["pm_deg"] == pytest.approx(raw["pm_deg"], abs=0.05)  # near-exact sensors: the raw loop
+    assert at[20.0]["pm_deg"] < raw["pm_deg"] - 2.0 and at[20.0]["stable"]

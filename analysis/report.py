@@ -204,8 +204,9 @@ def margins_section(a: Analysis) -> list[str]:
              "`stability_margins` value is shown beside it (gm_db_control): for the loops whose phase "
              "crosses -180 deg at the Nyquist frequency it returns ~1e-10, a known pitfall."
              + (" The loops of runs with `estimator = kalman` carry the filter at its steady-state gain for the "
-                "run's noise levels on the nominal trajectory; their phase margins come from the loop's frequency "
-                "response (its transfer has nearly cancelling pole-zero pairs)."
+                "run's noise levels on the nominal trajectory; the lateral loops' phase margins come from their "
+                "frequency response (their transfers have nearly cancelling pole-zero pairs). At low SNR the "
+                "margins grow again: the filter then follows its own command, which is not robustness."
                 if "estimator" in a.runs and (a.runs["estimator"] == "kalman").any() else ""), "",
              md(per_loop), "",
              "### Margins against outcomes (phase-margin bands)", "", md(a.pm_bands), "",

@@ -57,16 +57,19 @@ class Filter:
 
 
 def test_the_attitude_loop_with_the_filter_is_the_flight_of_the_compiled_filter():
+    """The plant gets the command plus a disturbance d, the filter the command alone: the loop's
+    A and B must each be right, s+ = (A - B K) s + B d."""
     gain, kp, kd, q, r = 1 / 1.1, 4.0, 3.6, 0.1, (4e-4, 1e-5)
     loop = attitude(gain, kp, kd, T_ATT, steady_gain(T_ATT, q, *r))
     x, est = np.array([0.1, -0.05]), np.array([0.08, 0.0])
-    filt = Filter(3, q, r, est)
+    filt, d = Filter(3, q, r, est), np.random.default_rng(1).normal(size=30)
     s = np.concatenate([x, est])
-    for _ in range(30):
+    for k in range(30):
         c = -(kp * est[0] + kd * est[1])
-        x = np.array([x[0] + T_ATT * x[1] + gain * c * T_ATT ** 2 / 2, x[1] + gain * c * T_ATT])
+        u = c + d[k]
+        x = np.array([x[0] + T_ATT * x[1] + gain * u * T_ATT ** 2 / 2, x[1] + gain * u * T_ATT])
         est = filt.fold(x, c)
-        s = loop.closed() @ s
+        s = loop.closed() @ s + loop.B[:, 0] * d[k]
         np.testing.assert_allclose(s, np.concatenate([x, est]), atol=1e-12)
 
 
@@ -75,39 +78,65 @@ def test_the_vertical_loop_with_the_filter_is_the_flight_of_the_compiled_filter(
     gain, kp, kd, q, r = 1 / 1.1, 0.64, 1.44, 0.1, (0.04, 1e-3)
     loop = vertical(gain, kp, kd, T_ATT, T_POS, steady_gain(T_ATT, q, *r), ki)
     x, est, integral = np.array([0.5, -0.1]), np.array([0.45, -0.08]), 0.3
-    filt = Filter(2, q, r, est)
+    filt, d = Filter(2, q, r, est), np.random.default_rng(2).normal(scale=0.1, size=12)
     s = np.concatenate([x, est, [integral] if ki else []])
-    for _ in range(12):  # position updates
+    for k in range(12):  # position updates
         integral -= T_POS * est[0]  # the error is -z at regulation (MODEL.md, integral action)
         c = -(kp * est[0] + kd * est[1]) + ki * integral
+        u = c + d[k]  # what the plant gets; the filter is fed the command
         for _ in range(5):  # attitude updates: the filter folds each, the command is held
-            x = np.array([x[0] + T_ATT * x[1] + gain * c * T_ATT ** 2 / 2, x[1] + gain * c * T_ATT])
+            x = np.array([x[0] + T_ATT * x[1] + gain * u * T_ATT ** 2 / 2, x[1] + gain * u * T_ATT])
             est = filt.fold(x, c)
-        s = loop.closed() @ s
+        s = loop.closed() @ s + loop.B[:, 0] * d[k]
         np.testing.assert_allclose(s, np.concatenate([x, est, [integral] if ki else []]), atol=1e-11)
 
 
-def test_the_lateral_loop_with_the_filter_is_the_flight_of_both_compiled_filters():
+@pytest.mark.parametrize("ki,exact_angles", [(0.0, False), (0.02, False), (0.02, True)])
+def test_the_lateral_loop_with_the_filter_is_the_flight_of_both_compiled_filters(ki, exact_angles):
     att_gain, accel, kp, kd, kp_xy, kd_xy = 1 / 1.1, G / 1.1, 4.0, 3.6, 0.16, 0.72
-    q_pos, q_ang, r_pos, r_ang = 0.1, 0.1, (0.04, 1e-3), (4e-4, 1e-5)
+    q_pos, q_ang, r_pos = 0.1, 0.1, (0.04, 1e-3)
+    r_ang = (0.0, 0.0) if exact_angles else (4e-4, 1e-5)
     loop = lateral(att_gain, accel, kp, kd, kp_xy, kd_xy, G, T_ATT, T_POS, steady_gain(T_ATT, q_pos, *r_pos),
-                   steady_gain(T_ATT, q_ang, *r_ang))
+                   steady_gain(T_ATT, q_ang, *r_ang), ki)
     Ac = np.array([[0, 1, 0, 0], [0, 0, accel, 0], [0, 0, 0, 1], [0, 0, 0, 0.0]])
     Ad, Bd, *_ = signal.cont2discrete((Ac, np.array([[0], [0], [0], [att_gain]]), np.eye(4), np.zeros((4, 1))),
                                       T_ATT, method="zoh")
     x = np.array([1.0, 0.2, 0.03, -0.01])
-    est_pos, est_ang = np.array([0.9, 0.25]), np.array([0.02, 0.0])
+    est_pos, est_ang, integral = np.array([0.9, 0.25]), x[2:4].copy() if exact_angles else np.array([0.02, 0.0]), 0.5
     position, angle = Filter(0, q_pos, r_pos, est_pos), Filter(4, q_ang, r_ang, est_ang)
-    s = np.concatenate([x, est_pos, est_ang])
-    for _ in range(10):
-        theta_d = -(kp_xy * est_pos[0] + kd_xy * est_pos[1]) / G
+    d = np.random.default_rng(3).normal(scale=0.01, size=10)
+
+    def state() -> np.ndarray:
+        return np.concatenate([x, est_pos, [] if exact_angles else est_ang, [integral] if ki else []])
+
+    s = state()
+    for k in range(10):
+        integral -= T_POS * est_pos[0]
+        theta_d = -(kp_xy * est_pos[0] + kd_xy * est_pos[1]) / G + ki / G * integral + d[k]  # what the inner loop gets
         for _ in range(5):
             alpha = kp * (theta_d - est_ang[0]) - kd * est_ang[1]
             accel_input = G * est_ang[0]  # u1 / m along the estimated b3, about hover
             x = Ad @ x + Bd[:, 0] * alpha
             est_pos, est_ang = position.fold(x[0:2], accel_input), angle.fold(x[2:4], alpha)
-        s = loop.closed() @ s
-        np.testing.assert_allclose(s, np.concatenate([x, est_pos, est_ang]), atol=1e-11)
+        s = loop.closed() @ s + loop.B[:, 0] * d[k]
+        np.testing.assert_allclose(s, state(), atol=1e-11)
+
+
+def test_a_filter_that_trusts_its_sensors_gives_the_raw_loop_transfer():
+    """The general formulas (not the exact-sensor shortcut) with K = I: the raw loops' L(z)."""
+    almost = np.eye(2)
+    almost[0, 1] = 1e-300  # not the identity, so the general formulas run; numerically it is
+    raw = run_loops({**NOMINAL, "ki_z": 0.2, "ki_xy": 0.02})
+    built = {"roll": attitude(1.0, 4.0, 3.6, T_ATT, almost),
+             "z": vertical(1 / 1.1, 0.64, 1.44, T_ATT, T_POS, almost, 0.2),
+             "y": lateral(1.0, G / 1.1, 4.0, 3.6, 0.16, 0.72, G, T_ATT, T_POS, almost, almost, 0.02)}
+    for name, loop in built.items():
+        for w in (0.05, 0.4, 1.0, 3.0):
+            z = np.exp(1j * w * loop.T)
+
+            def L(l):
+                return (l.K @ np.linalg.solve(z * np.eye(len(l.A)) - l.A, l.B))[0, 0]
+            assert L(loop) == pytest.approx(L(raw[name]), rel=1e-9), (name, w)
 
 
 @pytest.mark.parametrize("snr,ki", [(40.0, 0.2), (20.0, 0.0)])
@@ -123,7 +152,9 @@ def test_filtered_margins_agree_with_python_controls_own_frequency_response(snr,
         assert loop_margins(near_exact[name])["pm_deg"] == pytest.approx(loop_margins(loop)["pm_deg"], abs=0.05), name
 
 
-def test_the_filter_costs_the_vertical_loop_phase_where_it_filters_most():
+def test_the_filter_costs_the_vertical_loop_phase_at_20_db():
+    """Lag: the estimate trails the state. (Much lower SNRs give the margins back: the estimate
+    then follows the filter's own command, and the loop through the plant is all but opened.)"""
     raw = loop_margins(run_loops(NOMINAL)["z"])
     at = {snr: loop_margins(run_loops({**NOMINAL, "estimator": "kalman", "sensor_snr_db": snr})["z"])
           for snr in (100.0, 20.0)}

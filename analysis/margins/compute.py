@@ -63,7 +63,17 @@ def disk_margin(L: control.StateSpace, T: float, crossovers: tuple[float, ...]) 
     return float(min(alphas[k], control.disk_margins(L, refined(grid, k))[0]))
 
 
-FRD_POINTS = 3000  # log-spaced up to the Nyquist frequency: crossovers to within 0.01 deg (tests)
+FRD_POINTS = 1000  # log-spaced up to the Nyquist frequency: crossovers to within 0.01 deg (tests)
+
+
+def library_form(loop: Loop) -> control.TransferFunction | control.FrequencyResponseData:
+    """What ``stability_margins`` is given: the loop's transfer function (from scipy: the library's
+    own state-space conversion costs as much again), or for a loop with cancelling pole-zero
+    pairs its frequency response."""
+    if loop.cancelling:
+        return frequency_response(loop)
+    num, den = signal.ss2tf(loop.A, loop.B, loop.K, np.zeros((1, 1)))
+    return control.tf(num[0], den, dt=loop.T)
 
 
 def frequency_response(loop: Loop) -> control.FrequencyResponseData:
@@ -80,13 +90,10 @@ def frequency_response(loop: Loop) -> control.FrequencyResponseData:
 def loop_margins(loop: Loop) -> dict[str, float | bool]:
     """gm_db, pm_deg, crossovers, delay and disk margins and stability of one loop."""
     L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)
-    num, den = signal.ss2tf(loop.A, loop.B, loop.K, np.zeros((1, 1)))
     stable = spectral_radius(loop.closed()) < 1.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the library warns on the very cases it gets wrong
-        # on a transfer function: the library's own state-space conversion costs as much again
-        data = frequency_response(loop) if loop.cancelling else control.tf(num[0], den, dt=loop.T)
-        gm_lib, pm, _, _, wgc, _ = control.stability_margins(data)
+        gm_lib, pm, _, _, wgc, _ = control.stability_margins(library_form(loop))
     factor, wpc = gain_margin(loop)
     pm = float(pm) if np.isfinite(pm) else math.nan
     wgc = float(wgc) if np.isfinite(wgc) and wgc > 0 else math.nan

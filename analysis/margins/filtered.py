@@ -55,7 +55,9 @@ def nominal_signal_rms(p: dict) -> tuple[float, float, float, float]:
 
 def measurement_variances(p: dict) -> tuple[float, float, float, float]:
     """The variance of each measured group for the filter: its absolute sigma where set, else
-    10^(-SNR/20) times the group's nominal rms; zero under process noise (exact sensors)."""
+    10^(-SNR/20) times the group's nominal rms; zero under process noise (exact sensors). The
+    kernel's filter takes the rms of the noisy measurement, larger by 1 + 10^(-SNR/10) in
+    variance: 3% at 15 dB."""
     if p.get("noise_model", "measurement") == "process":
         return 0.0, 0.0, 0.0, 0.0
     snr = p["sensor_snr_db"]
@@ -78,7 +80,7 @@ def attitude(gain: float, kp: float, kd: float, T: float, Kf: np.ndarray) -> Loo
     I = np.eye(2)
     A = np.block([[F, np.zeros((2, 2))], [Kf @ F, (I - Kf) @ (F - G @ K)]])
     B = np.vstack([gain * G, Kf @ (gain * G)])
-    return Loop(A, B, np.hstack([np.zeros((1, 2)), K]), T, cancelling=True)
+    return Loop(A, B, np.hstack([np.zeros((1, 2)), K]), T)
 
 
 def vertical(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, Kf: np.ndarray,
@@ -107,7 +109,7 @@ def vertical(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, 
     A2[:4, :] = Mn[:4] @ E
     B2 = np.zeros((n_s, 1))
     B2[:4] = sum(np.linalg.matrix_power(M, j) @ N for j in range(n))[:4]
-    return Loop(A2, B2, outer.K, T_outer, cancelling=True)
+    return Loop(A2, B2, outer.K, T_outer)
 
 
 def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: float, kp_xy: float,
@@ -116,7 +118,8 @@ def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: f
     """Lateral position at T_outer on its filtered estimate, in series with the attitude loop on
     its own filtered estimate at T_inner; the position filter's input is g times the estimated
     tilt. State (x, v, angle, rate, x^, v^, angle^, rate^[, I]), lifted as ``loops.lateral``; an
-    estimate of exact sensors is its state, and leaves the loop (all of them: the raw loop)."""
+    estimate of exact sensors is its state, and leaves the loop (all of them: the raw loop). Its
+    lifted transfer has nearly cancelling pole-zero pairs (``Loop.cancelling``)."""
     if exact(Kf_position) and exact(Kf_angle):
         return raw_lateral(attitude_gain, accel_per_rad, kp_att, kd_att, kp_xy, kd_xy, gravity, T_inner, T_outer,
                            ki_xy)

@@ -20,6 +20,7 @@ FILTER_COLUMNS = ["estimator", "kalman_accel_m_s2", "kalman_ang_accel_rad_s2", "
                   "position_sigma_m", "velocity_sigma_m_s", "angle_sigma_rad", "rate_sigma_rad_s", "trajectory",
                   "radius_m", "period_s", "altitude_m"]
 PLANTS_PER_PROCESS = 2000  # fewer plants take under a second in this process: no worker start-up to pay
+FILTERED_PER_PROCESS = 25  # a plant that flies the filter costs ~0.1 s (its lateral loops' frequency response)
 MARGIN_COLUMNS = ["run_id", "loop", "gm_db", "gm_db_control", "pm_deg", "wgc_rad_s", "wpc_rad_s",
                   "delay_margin_s", "disk_margin", "stable", "meets_requirement"]
 
@@ -53,7 +54,8 @@ def margins_table(runs: pd.DataFrame, gm_min_db: float = 6.0, pm_min_deg: float 
         return pd.DataFrame(columns=MARGIN_COLUMNS)
     valid["plant"] = valid.groupby(PLANT_COLUMNS + FILTER_COLUMNS, sort=False, dropna=False).ngroup()
     plants = valid.drop_duplicates("plant").drop(columns="run_id").to_dict("records")
-    if jobs == 1 or len(plants) < PLANTS_PER_PROCESS:
+    filtered = sum(p["estimator"] == "kalman" for p in plants)
+    if jobs == 1 or (len(plants) < PLANTS_PER_PROCESS and filtered < FILTERED_PER_PROCESS):
         parts = [plant_margins(plants)]
     else:
         chunks = np.array_split(np.arange(len(plants)), jobs)

@@ -8,7 +8,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import reference_model as ref
-from pipeline.cli import main
 from pipeline.sim import RunParams, simulate
 from pipeline.sim.estimator import COV, EST, INPUT, SIZE, axis_states, filter_measurement, set_inputs
 from pipeline.sim.flight import prepare, timing
@@ -141,16 +140,3 @@ def test_the_filter_leaves_a_noise_free_run_and_changes_a_90_db_run_by_less_than
     assert filtered != raw
     for m in ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "fuel_kg"):
         assert filtered[m] == pytest.approx(clean[m], rel=0.05), m
-
-
-@pytest.mark.parametrize("text,key", [
-    ('[controller]\nestimator = "kalmann"\n', "controller.estimator"),
-    ("[controller]\nkalman_accel_m_s2 = 0.0\n", "controller.kalman_accel_m_s2"),
-    ("[controller]\nkalman_ang_accel_rad_s2 = -1.0\n", "controller.kalman_ang_accel_rad_s2"),
-])
-def test_bad_estimator_options_exit_2_naming_the_key(tmp_path, capsys, text, key):
-    spec = tmp_path / "bad.toml"
-    spec.write_text('[study]\nname = "bad"\n' + text)
-    assert main(["expand", str(spec)]) == 2
-    assert key in capsys.readouterr().err
-    assert not (tmp_path / "data").exists()

@@ -1,4 +1,5 @@
-"""Beyond the paper: process noise, the oscillation metric and integral action (MODEL.md)."""
+"""Beyond the paper: process noise, the oscillation metric and integral action (MODEL.md); bad
+options of those and of the estimator."""
 
 import math
 
@@ -97,9 +98,13 @@ def test_the_margins_of_loops_with_integral_action_agree_with_python_control():
     ("[controller]\ni_limit_m_s2 = 0.0\n", "controller.i_limit_m_s2"),
     ('[noise]\nmodel = "procces"\n', "noise.model"),
     ('[noise]\nmodle = "process"\n', "noise.modle"),
+    ('[controller]\nestimator = "kalmann"\n', "controller.estimator"),
+    ("[controller]\nkalman_accel_m_s2 = 0.0\n", "controller.kalman_accel_m_s2"),
+    ("[controller]\nkalman_ang_accel_rad_s2 = -1.0\n", "controller.kalman_ang_accel_rad_s2"),
 ])
 def test_bad_fidelity_options_exit_2_naming_the_key(tmp_path, capsys, text, key):
     spec = tmp_path / "bad.toml"
     spec.write_text('[study]\nname = "bad"\n' + text)
     assert main(["expand", str(spec)]) == 2
     assert key in capsys.readouterr().err
+    assert not (tmp_path / "data").exists()

@@ -13,7 +13,7 @@ from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
 from analysis.stats.drivers import drivers
 from analysis.stats.failure_drivers import by_quintile, failure_drivers
-from analysis.stats.options import option_effects, snr_limits
+from analysis.stats.options import option_effects, paper_cases, snr_limits
 from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired
 from analysis.stats.summary import in_sweep_order, summary
@@ -88,7 +88,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     pairs = in_sweep_order(pd.concat([paired(runs, cases, "controller", m, controllers)
                                       for m in ("mse_x", "mse_y", "mse_z")], ignore_index=True),
                            doc.get("sweep")) if "controller" in cases else pd.DataFrame()
-    t1 = table1(summ)
+    t1 = table1(paper_cases(summ, runs))
     dispersed = dispersed_columns(doc, runs)
     varied = dispersed + [c for c in cases if c in NUMERIC_SWEEPS]
     grid = {"kp_xy", "kd_xy"} <= set(cases)

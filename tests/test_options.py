@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from analysis.stats.options import option_effects, snr_limits
+from analysis.stats.options import option_effects, paper_cases, snr_limits
 from analysis.stats.summary import summary
 from pipeline.cli import main
 
@@ -69,6 +69,17 @@ def test_the_values_of_an_option_come_in_sweep_order_and_alone_it_is_one_row_eac
     t = option_effects(runs, s, ["ki_z"])
     assert list(t["on"]) == [0.05, 0.2] and (t["off"] == 0.0).all()
     assert t["mse_z_change"].to_numpy() == pytest.approx([1 / 1.5 - 1, 1 / 3 - 1])
+
+
+def test_table_1_takes_only_the_cases_flown_as_the_papers_controllers():
+    runs = option_runs()
+    cases = ["controller", "estimator"]
+    s = summary(runs, cases, REQ)
+    assert set(paper_cases(s, runs)["estimator"]) == {"none"} and len(paper_cases(s, runs)) == 2
+    filtered = runs[runs["estimator"] == "kalman"]  # the filter fixed: no case is the paper's
+    assert paper_cases(summary(filtered, ["controller"], REQ), filtered).empty
+    plain = runs[runs["estimator"] == "none"]
+    assert len(paper_cases(summary(plain, ["controller"], REQ), plain)) == 2
 
 
 def test_no_option_swept_gives_no_table():

@@ -19,6 +19,17 @@ OPTIONS = {"estimator": "none", "ki_z": 0.0, "ki_xy": 0.0}  # option: its value 
 BOUGHT = ("mse_x", "mse_y", "mse_z", "fuel_kg", "max_tilt_deg")
 
 
+def paper_cases(summary: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """The summary rows of cases flown as the paper's controllers (no filter, no integral action),
+    for its Table 1: a swept option at its paper value; no row when a fixed option is not."""
+    for option, off in OPTIONS.items():
+        if option in summary:
+            summary = summary[summary[option] == off]
+        elif option in runs and not (runs[option] == off).all():
+            return summary.iloc[0:0]
+    return summary
+
+
 def option_effects(runs: pd.DataFrame, summary: pd.DataFrame, case_cols: list[str]) -> pd.DataFrame:
     """Per swept option, value other than the paper's (in sweep order) and combination of the other
     swept values: the paired mean change (on - off) of each metric in BOUGHT with its 95% t

@@ -72,6 +72,16 @@ def kill_after_chunks(spec: Path, store, chunks: int, timeout: float = 120) -> N
     proc.wait()
 
 
+def assert_resumes_to(spec: Path, store, clean: Path, chunks: int) -> None:
+    """SIGKILL `pipeline run` of ``spec`` once ``chunks`` chunks are in ``store`` (a store.Store),
+    run it again, and find the rows of the uninterrupted store ``clean``."""
+    kill_after_chunks(spec, store, chunks)
+    assert 0 < len(pd.read_parquet(store.runs)) < len(sorted_rows(clean))
+    resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    pd.testing.assert_frame_equal(sorted_rows(store.root), sorted_rows(clean))
+
+
 def sorted_rows(store: Path) -> pd.DataFrame:
     """The stored rows in run_id order, without the timing column (the only one that may differ)."""
     rows = pd.read_parquet(store / "runs").drop(columns="wall_s")

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from conftest import assert_refused, cli, kill_after_chunks, sorted_rows
+from conftest import assert_refused, assert_resumes_to, cli, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.store.store import Store
@@ -82,11 +82,7 @@ def test_the_same_estimate_at_any_jobs_and_after_a_kill(write_spec, tmp_path):
     run_study(spec, tmp_path / "two", jobs=2, **QUIET)
     pd.testing.assert_frame_equal(sorted_rows(tmp_path / "one"), sorted_rows(tmp_path / "two"))
     store = Store(tmp_path / "killed")
-    kill_after_chunks(spec, store, 3)  # a level or so stored
-    assert 0 < len(pd.read_parquet(store.runs)) < len(sorted_rows(tmp_path / "one"))
-    resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
-    assert resumed.returncode == 0, resumed.stderr
-    pd.testing.assert_frame_equal(sorted_rows(store.root), sorted_rows(tmp_path / "one"))
+    assert_resumes_to(spec, store, tmp_path / "one", 3)  # a level or so stored
     assert estimate(store.root)["p_fail"] == estimate(tmp_path / "one")["p_fail"]
 
 
@@ -124,11 +120,7 @@ def test_importance_sampling_is_the_same_at_any_jobs_and_after_a_kill(write_spec
     one = estimate(tmp_path / "one")
     assert one["p_fail"] == estimate(tmp_path / "two")["p_fail"] and 0.5e-3 <= one["p_fail"] <= 2e-3
     store = Store(tmp_path / "killed")
-    kill_after_chunks(spec, store, 20)  # in the middle of the design point search
-    assert 0 < len(pd.read_parquet(store.runs)) < len(sorted_rows(tmp_path / "one"))
-    resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
-    assert resumed.returncode == 0, resumed.stderr
-    pd.testing.assert_frame_equal(sorted_rows(store.root), sorted_rows(tmp_path / "one"))
+    assert_resumes_to(spec, store, tmp_path / "one", 20)  # in the middle of the design point search
 
 
 def test_a_design_point_search_out_of_budget_gives_no_estimate_and_says_so(write_spec, tmp_path):

@@ -15,7 +15,7 @@ from scipy import stats
 from analysis.stats.failure_drivers import by_quintile, failure_drivers
 from analysis.stats.intervals import success_lower_bound, tolerance_bound
 from analysis.stats.sensitivity import sobol_indices
-from conftest import assert_refused, cli, kill_after_chunks, sorted_rows
+from conftest import assert_refused, assert_resumes_to, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
@@ -242,11 +242,7 @@ def test_a_killed_stopping_study_resumes_the_same_sequence(write_spec, tmp_path)
                          "[requirements]\nmse_z_max = 1.0\n")
     run_study(spec, tmp_path / "clean", **QUIET)
     store = Store(tmp_path / "killed")
-    kill_after_chunks(spec, store, 2)  # a round or two stored
-    assert 0 < len(pd.read_parquet(store.runs)) < len(sorted_rows(tmp_path / "clean"))
-    resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
-    assert resumed.returncode == 0, resumed.stderr
-    pd.testing.assert_frame_equal(sorted_rows(store.root), sorted_rows(tmp_path / "clean"))
+    assert_resumes_to(spec, store, tmp_path / "clean", 2)  # a round or two stored
 
 
 def test_run_status_and_analyze_judge_a_stopping_study_by_every_requirement(write_spec, tmp_path):

@@ -53,7 +53,7 @@ def nominal_signal_rms(p: dict) -> tuple[float, float, float, float]:
             tilt * w / math.sqrt(3.0))
 
 
-def measurement_variances(p: dict) -> tuple[float, float, float, float]:
+def nominal_variances(p: dict) -> tuple[float, float, float, float]:
     """The variance of each measured group for the filter: its absolute sigma where set, else
     10^(-SNR/20) times the group's nominal rms; zero under process noise (exact sensors). The
     kernel's filter takes the rms of the noisy measurement, larger by 1 + 10^(-SNR/10) in
@@ -175,7 +175,7 @@ def filtered_loops(p: dict) -> dict[str, Loop]:
     m_ratio = 1.0 / p["mass_scale"]
     T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]
     g = p["gravity_m_s2"]
-    r_pos, r_vel, r_ang, r_rate = measurement_variances(p)
+    r_pos, r_vel, r_ang, r_rate = nominal_variances(p)
     K_pos = steady_gain(T_att, p["kalman_accel_m_s2"], r_pos, r_vel)
     K_ang = steady_gain(T_att, p["kalman_ang_accel_rad_s2"], r_ang, r_rate)
     ki_xy, ki_z = p.get("ki_xy", 0.0), p.get("ki_z", 0.0)

@@ -5,10 +5,11 @@ Run by hand:
     python benchmarks/bench_pipeline.py --no-snr   # without the studies/snr.toml run
 
 Prints: a whole 240-run `pipeline run --jobs 2` against the floor loop of
-bench_sim.py, run in this process (target <= 0.8); overhead per run (expand +
-dispatch + store) against compute; 1-job vs 2-job throughput with warm workers
-(target >= 1.8x) and the one-off start-up; the parent's memory
-through 60,000 runs (flat once the first batches are in flight); and the wall time of studies/snr.toml.
+bench_sim.py, run in this process (target <= 0.8), with the default thread engine
+and with loky worker processes; overhead per run (expand + dispatch + store)
+against compute; 1-job vs 2-job throughput with the kernel loaded (target >= 1.8x)
+and the one-off start-up; the parent's memory through 60,000 runs (flat once the
+first batches are in flight); and the wall time of studies/snr.toml.
 """
 
 from __future__ import annotations
@@ -58,11 +59,11 @@ def spec_file(folder: Path, replicates: int, duration: float) -> Path:
     return path
 
 
-def timed_run(spec: Path, store: Path, jobs: int) -> float:
-    """Wall seconds of `pipeline run` in a fresh process (worker start-up included)."""
+def timed_run(spec: Path, store: Path, jobs: int, backend: str = "threads") -> float:
+    """Wall seconds of `pipeline run` in a fresh process (all its start-up included)."""
     t = time.perf_counter()
     subprocess.run([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store),
-                    "--jobs", str(jobs), "--quiet"], check=True, capture_output=True)
+                    "--jobs", str(jobs), "--backend", backend, "--quiet"], check=True, capture_output=True)
     return time.perf_counter() - t
 
 
@@ -90,7 +91,7 @@ def overhead(folder: Path) -> None:
 
 
 def in_process_wall(spec: Path, store: Path, jobs: int) -> float:
-    """Wall seconds of run_study in this process (loky's workers stay warm between calls)."""
+    """Wall seconds of run_study in this process (the kernel stays loaded between calls)."""
     t = time.perf_counter()
     run_study(spec, store, jobs=jobs, quiet=True, say=lambda s: None)
     return time.perf_counter() - t
@@ -116,7 +117,8 @@ def floor_scaling(n: int = 40, repeats: int = 3) -> float:
 
 
 def speedup(folder: Path) -> None:
-    """Steady-state throughput of 2 warm workers over 1, and the one-off start-up of a fresh process."""
+    """Steady-state throughput of 2 threads over 1 (kernel loaded), and the one-off start-up of a
+    fresh process."""
     warm = spec_file(folder, 2, 1.0)
     spec = spec_file(folder, 40, 100.0)
     n = 6 * 40
@@ -125,25 +127,27 @@ def speedup(folder: Path) -> None:
         in_process_wall(warm, folder / f"warm{jobs}", jobs)
         rates[jobs] = n / in_process_wall(spec, folder / f"jobs{jobs}", jobs)
     ceiling = floor_scaling()
-    print(f"throughput ({n} runs of 100 s, warm workers): 1 job {rates[1]:.2f} runs/s, "
+    print(f"throughput ({n} runs of 100 s, kernel loaded): 1 job {rates[1]:.2f} runs/s, "
           f"2 jobs {rates[2]:.2f} runs/s -> {rates[2] / rates[1]:.2f}x (target >= 1.8x); the floor loop "
           f"itself scales {ceiling:.2f}x from one process to two on this machine (the ceiling)")
     cold = timed_run(warm, folder / "cold", 2)
     print(f"one-off start-up: a fresh `pipeline run` of 12 one-second runs takes {cold:.1f} s "
-          "(interpreter, imports, two workers loading the compiled kernel)")
+          "(interpreter, imports, loading the compiled kernel)")
 
 
 def study_ratio(folder: Path) -> None:
     """A whole `pipeline run --jobs 2` of 240 runs of 100 s at 5000 Hz (warm cache), against the
-    floor: the bare RK4 loop's time for those 240 runs, shared by two cores (target <= 0.8, issue 8)."""
+    floor: the bare RK4 loop's time for those 240 runs, shared by two cores (target <= 0.8, issue 8);
+    with the thread engine (the default) and with loky worker processes."""
     timed_run(spec_file(folder, 2, 1.0), folder / "warm-cache", 2)  # the compiled cache exists
     spec = spec_file(folder, 40, 100.0)
-    walls = [timed_run(spec, folder / f"study{i}", 2) for i in range(3)]
+    walls = {b: [timed_run(spec, folder / f"study-{b}{i}", 2, b) for i in range(3)] for b in ("threads", "loky")}
     floor = floor_seconds(500_000, 2e-4)
     share = 240 * floor / 2
-    print(f"study: 240 runs of 100 s in {min(walls):.2f} s (best of 3, whole process); floor "
-          f"{floor:.4f} s per run -> 240 x floor / 2 = {share:.2f} s; ratio {min(walls) / share:.2f} "
-          "(target <= 0.8)")
+    print(f"study: floor {floor:.4f} s per run -> 240 x floor / 2 = {share:.2f} s")
+    for backend, w in walls.items():
+        print(f"  240 runs of 100 s, --backend {backend}: {min(w):.2f} s (best of 3, whole process); "
+              f"ratio {min(w) / share:.2f} (target <= 0.8)")
 
 
 def memory_while_running(spec: Path, store: Path) -> tuple[list[float], float]:

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import gc
+import importlib
 import os
 import signal
 import sys
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator
 
 from pipeline.errors import RUN_ERRORS, USAGE_ERRORS, SpecError
-from pipeline.execute.tasks import start_workers
+from pipeline.execute.tasks import start_warmup
 
 
 def parser() -> argparse.ArgumentParser:
@@ -22,9 +26,11 @@ def parser() -> argparse.ArgumentParser:
                                      "study), then print a summary per case.")
     run.add_argument("spec", metavar="SPEC", help="study spec (TOML)")
     run.add_argument("--store", metavar="DIR", help="result store (default: data/<study name>)")
-    run.add_argument("--jobs", type=positive, default=2, metavar="N", help="worker processes (default 2)")
-    run.add_argument("--backend", choices=("loky", "dask"), default="loky",
-                     help="loky: processes on this machine; dask: an existing dask.distributed cluster")
+    run.add_argument("--jobs", type=positive, default=2, metavar="N",
+                     help="threads or worker processes on this machine (default 2)")
+    run.add_argument("--backend", choices=("threads", "loky", "dask"), default="threads",
+                     help="threads: threads of this process (the kernel releases the GIL); loky: worker "
+                          "processes on this machine; dask: an existing dask.distributed cluster")
     run.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="the dask scheduler (with --backend dask)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--rerun-stale", action="store_true",
@@ -34,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
     exp = sub.add_parser("expand", help="list cases and run count; run nothing",
                          description="Print the cases of SPEC, its run count and estimated compute time.")
     exp.add_argument("spec", metavar="SPEC")
-    exp.add_argument("--jobs", type=positive, default=2, metavar="N", help="workers for the time estimate")
+    exp.add_argument("--jobs", type=positive, default=2, metavar="N", help="threads or workers for the time estimate")
 
     st = sub.add_parser("status", help="done / missing / diverged / errors of a store",
                         description="Count the runs of STORE by state and report unreadable chunks.")
@@ -57,7 +63,7 @@ def parser() -> argparse.ArgumentParser:
     cs.add_argument("--sample", type=positive, default=8, metavar="K", help="runs to sample (default 8)")
     cs.add_argument("--tolerance", type=positive_float, default=1e-4, metavar="T",
                     help="largest relative change allowed on every metric (default 1e-4)")
-    cs.add_argument("--jobs", type=positive, default=2, metavar="N", help="worker processes (default 2)")
+    cs.add_argument("--jobs", type=positive, default=2, metavar="N", help="threads (default 2)")
 
     rp = sub.add_parser("replay", help="re-simulate one run, check it, keep its trace",
                         description="Fly RUN_ID of STORE again, check its metrics bit for bit against the "
@@ -91,48 +97,62 @@ def positive_float(text: str) -> float:
     return value
 
 
+@contextmanager
+def long_lived() -> Iterator[None]:
+    """Run no garbage collection while a command's modules import, then freeze what they made.
+
+    The imports make over a million objects that live as long as the process; the
+    cyclic collector would traverse them again and again, and once more at exit
+    (about 0.5 s of a `pipeline run`: benchmarks/bench_pipeline.py). ``gc.freeze``
+    puts them out of its reach; what the command makes afterwards is collected as usual.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        if enabled:
+            gc.enable()
+
+
+def command(module: str, name: str) -> Callable[..., Any]:
+    """Function ``name`` of ``pipeline.commands.<module>``, imported only for its command (a
+    command's imports are most of its start-up) and, the first time, frozen out of the collector's
+    reach (a process that calls ``main`` again, like a test session, freezes nothing more)."""
+    path = f"pipeline.commands.{module}"
+    if path in sys.modules:
+        return getattr(sys.modules[path], name)
+    with long_lived():
+        return getattr(importlib.import_module(path), name)
+
+
 def dispatch(args: argparse.Namespace) -> int:
     """Run the chosen command; its exit status."""
     if args.command == "run":
         if (args.backend == "dask") != (args.scheduler is not None):
             raise SpecError("--scheduler", None, "goes with --backend dask, and dask needs a scheduler address")
-        warming = start_workers(args.jobs) if args.backend == "loky" and args.jobs > 1 else None
-        from pipeline.commands.run import run_study
-
+        warming = start_warmup(args.backend, args.jobs)
         try:
-            run_study(args.spec, args.store, args.jobs, args.backend, args.scheduler, args.quiet, args.rerun_stale)
+            command("run", "run_study")(args.spec, args.store, args.jobs, args.backend, args.scheduler,
+                                        args.quiet, args.rerun_stale)
         finally:
             if warming is not None:
                 warming.join()
         return 0
     if args.command == "expand":
-        from pipeline.commands.expand import expand_study
-
-        expand_study(args.spec, args.jobs)
-        return 0
-    if args.command == "status":
-        from pipeline.commands.status import store_status
-
-        store_status(args.store)
-        return 0
-    if args.command == "analyze":
-        from pipeline.commands.analyze import analyze_store
-
-        analyze_store(args.store, args.jobs)
-        return 0
-    if args.command == "report":
-        from pipeline.commands.report import report_store
-
-        report_store(args.store, args.jobs)
-        return 0
-    if args.command == "check-step":
-        from pipeline.commands.check_step import check_step
-
-        check_step(args.spec, args.sample, args.tolerance, args.jobs)
-        return 0
-    from pipeline.commands.replay import replay_run
-
-    return 0 if replay_run(args.store, args.run_id, args.hz) else 1
+        command("expand", "expand_study")(args.spec, args.jobs)
+    elif args.command == "status":
+        command("status", "store_status")(args.store)
+    elif args.command == "analyze":
+        command("analyze", "analyze_store")(args.store, args.jobs)
+    elif args.command == "report":
+        command("report", "report_store")(args.store, args.jobs)
+    elif args.command == "check-step":
+        command("check_step", "check_step")(args.spec, args.sample, args.tolerance, args.jobs)
+    else:
+        return 0 if command("replay", "replay_run")(args.store, args.run_id, args.hz) else 1
+    return 0
 
 
 ARROW_POOL = ("ARROW_DEFAULT_MEMORY_POOL", "system")  # read when pyarrow is first imported

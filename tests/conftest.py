@@ -53,10 +53,10 @@ def cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess
                           text=True, timeout=timeout)
 
 
-def start_run(spec: Path, store: Path) -> subprocess.Popen:
+def start_run(spec: Path, store: Path, *options: str) -> subprocess.Popen:
     """`pipeline run` in its own process group, as a terminal runs it."""
     return subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(spec), "--store", str(store),
-                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             "--quiet", *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
 
 

@@ -2,11 +2,17 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from scipy import stats
 
 from pipeline.expand.runs import expand
 from pipeline.expand.runs import replicate_seed
 from pipeline.spec import load_spec
+from pipeline.spec.dispersions import Dispersion
+
+UNIFORMS = arrays(float, 6, elements=st.floats(1e-12, 1 - 1e-12))
 
 
 def test_runs_are_cases_times_replicates_with_unique_ids(tiny_spec):
@@ -73,6 +79,26 @@ def test_truncated_normal_is_truly_truncated_and_inertia_stays_valid(write_spec)
     # the x axis follows the truncated normal (rejection on the joint triangle rule barely touches it)
     ks = stats.kstest(scales[:, 0], stats.truncnorm(-3, 3, loc=1.0, scale=0.1).cdf)
     assert ks.pvalue > 0.001
+
+
+@settings(max_examples=200, deadline=None)
+@given(u=UNIFORMS, centre=st.floats(-1e3, 1e3), width=st.floats(1e-6, 1e3))
+def test_uniform_and_normal_draws_are_scipy_stats_ppf_bit_for_bit(u, centre, width):
+    low, high = centre - width, centre + width
+    uniform = Dispersion("mass_scale", "uniform", (("low", low), ("high", high)))
+    np.testing.assert_array_equal(uniform.ppf(u), stats.uniform(low, high - low).ppf(u))
+    normal = Dispersion("mass_scale", "normal", (("mean", centre), ("std", width)))
+    np.testing.assert_array_equal(normal.ppf(u), stats.norm(centre, width).ppf(u))
+
+
+@settings(max_examples=50, deadline=None)
+@given(u=UNIFORMS, low=st.floats(0.4, 1.1), span=st.floats(0.02, 0.8))
+def test_truncated_normal_draws_are_scipy_stats_truncnorm(u, low, span):
+    high = low + span
+    d = Dispersion("mass_scale", "truncnorm", (("mean", 1.0), ("std", 0.2), ("low", low), ("high", high)))
+    a, b = (low - 1.0) / 0.2, (high - 1.0) / 0.2  # the standardised bounds, as scipy's docs give them
+    np.testing.assert_array_equal(d.ppf(u), stats.truncnorm(a, b, loc=1.0, scale=0.2).ppf(u))
+    assert np.all((low <= d.ppf(u)) & (d.ppf(u) <= high))
 
 
 def test_adding_a_dispersion_moves_no_other_draw(write_spec):

@@ -22,17 +22,18 @@ def assert_no_worker_outlives(workers: list[psutil.Process], timeout: float = 10
     assert not alive, f"workers left running: {[p.pid for p in alive]}"
 
 
-def start_until_first_chunk(spec: Path, store: Store, timeout: float = 120
+def start_until_first_chunk(spec: Path, store: Store, backend: str, timeout: float = 120
                             ) -> tuple[subprocess.Popen, list[psutil.Process]]:
-    """Start `pipeline run`, wait until it has written a chunk; return it and its workers."""
-    proc = start_run(spec, store.root)
+    """Start `pipeline run`, wait until it has written a chunk; return it and its worker processes
+    (none with the thread engine: the runs fly in threads of the process itself)."""
+    proc = start_run(spec, store.root, "--backend", backend)
     end = time.monotonic() + timeout
     while not store.part_files():
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < end, "no chunk written in time"
         time.sleep(0.02)
     workers = psutil.Process(proc.pid).children(recursive=True)
-    assert workers
+    assert bool(workers) == (backend == "loky")
     return proc, workers
 
 
@@ -46,10 +47,11 @@ def clean(tmp_path_factory):
     return spec, sorted_rows(root / "store")
 
 
-def test_sigkill_mid_study_then_resume_gives_the_clean_rows(clean, tmp_path):
+@pytest.mark.parametrize("backend", ["threads", "loky"])
+def test_sigkill_mid_study_then_resume_gives_the_clean_rows(clean, tmp_path, backend):
     spec, expected = clean
     store = Store(tmp_path / "s")
-    proc, workers = start_until_first_chunk(spec, store)
+    proc, workers = start_until_first_chunk(spec, store, backend)
     proc.kill()
     proc.wait()
     assert_no_worker_outlives(workers)
@@ -61,10 +63,11 @@ def test_sigkill_mid_study_then_resume_gives_the_clean_rows(clean, tmp_path):
     pd.testing.assert_frame_equal(sorted_rows(store.root), expected)
 
 
-def test_sigint_stops_cleanly_keeping_finished_runs(clean, tmp_path):
+@pytest.mark.parametrize("backend", ["threads", "loky"])
+def test_sigint_stops_cleanly_keeping_finished_runs(clean, tmp_path, backend):
     spec, expected = clean
     store = Store(tmp_path / "s")
-    proc, workers = start_until_first_chunk(spec, store)
+    proc, workers = start_until_first_chunk(spec, store, backend)
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole process group, workers included
     _, err = proc.communicate(timeout=60)
     assert_no_worker_outlives(workers)

@@ -18,14 +18,48 @@ from pipeline.store.store import Store, StoreBusy
 QUIET = {"quiet": True, "say": lambda s: None}
 
 
-def test_one_and_two_jobs_give_identical_rows(tiny_spec, tmp_path):
-    spec = tiny_spec(replicates=3)
+def test_one_and_two_jobs_give_identical_rows_in_threads_and_in_processes(tiny_spec, tmp_path):
+    spec = tiny_spec(replicates=6)  # 24 runs: batches of 3 on two threads (or workers) at once
     run_study(spec, tmp_path / "one", jobs=1, **QUIET)
-    run_study(spec, tmp_path / "two", jobs=2, **QUIET)
-    a, b = sorted_rows(tmp_path / "one"), sorted_rows(tmp_path / "two")
-    assert len(a) == 12
-    pd.testing.assert_frame_equal(a, b)
-    assert set(a["status"]) == {"ok"}
+    run_study(spec, tmp_path / "threads", jobs=2, backend="threads", **QUIET)
+    run_study(spec, tmp_path / "loky", jobs=2, backend="loky", **QUIET)
+    one = sorted_rows(tmp_path / "one")
+    assert len(one) == 24 and set(one["status"]) == {"ok"}
+    pd.testing.assert_frame_equal(sorted_rows(tmp_path / "threads"), one)
+    pd.testing.assert_frame_equal(sorted_rows(tmp_path / "loky"), one)
+
+
+def test_what_a_command_imports_is_frozen_out_of_the_collectors_reach_which_then_runs_again():
+    import gc
+
+    from pipeline.cli import long_lived
+
+    gc.unfreeze()
+    with long_lived():
+        assert not gc.isenabled()
+        made = [[i] for i in range(1000)]  # tracked containers, as a module's import makes them
+    assert gc.isenabled() and gc.get_freeze_count() >= len(made)
+    gc.disable()
+    try:
+        with pytest.raises(ImportError), long_lived():
+            raise ImportError("a failed import")
+        assert not gc.isenabled()  # a collector that was off stays off
+    finally:
+        gc.enable()
+        gc.unfreeze()
+
+
+def test_a_plain_study_runs_without_loading_scipy_stats(tiny_spec, tmp_path):
+    """scipy.stats takes half a second to import (a third of a short study's start-up): a study
+    without stopping rules, adaptive designs, truncated normals or QMC designs never loads it."""
+    code = textwrap.dedent(f"""
+        import sys
+        from pipeline.cli import main
+        assert main(["run", {str(tiny_spec(replicates=2))!r}, "--store", {str(tmp_path / 's')!r}, "--quiet"]) == 0
+        print("loaded:", sorted(m for m in sys.modules if m.split(".")[:2] == ["scipy", "stats"]))
+        """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.splitlines()[-1] == "loaded: []"
 
 
 def test_a_second_run_on_a_finished_store_runs_nothing(tiny_spec, tmp_path, capsys):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -38,14 +39,17 @@ def at_rate(run: Run, divisor: int) -> Run | str:
 
 
 def fly(runs: list[Run], jobs: int) -> pd.DataFrame:
-    """The stored rows of ``runs`` (through the study's worker code), in the order given."""
-    from joblib import Parallel, delayed, parallel_config
+    """The stored rows of ``runs`` (through the study's worker code, in ``jobs`` threads), in the
+    order given."""
+    from joblib import Parallel, delayed
 
-    from pipeline.execute.tasks import run_batch
+    from pipeline.execute.runner import backend_config
+    from pipeline.execute.tasks import run_batch_here
 
     parts = [runs[i::jobs] for i in range(jobs) if runs[i::jobs]]
-    with parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1):
-        done = Parallel()(delayed(run_batch)(part, 0) for part in parts)
+    with ExitStack() as stack:
+        backend_config(stack, "threads", jobs, None)
+        done = Parallel()(delayed(run_batch_here)(part, 0) for part in parts)
     rows = {row["run_id"]: row for part in done for row, _ in part}
     return pd.DataFrame([rows[r.run_id] for r in runs])
 

@@ -1,4 +1,8 @@
-"""`pipeline run SPEC`: run what the store is missing, then print a summary per case."""
+"""`pipeline run SPEC`: run what the store is missing, then print a summary per case.
+
+The stopping rules and the adaptive designs load scipy.stats (half a second of
+a short study's start-up), so they are imported only for a spec that has one.
+"""
 
 from __future__ import annotations
 
@@ -8,14 +12,13 @@ from typing import Any, Iterable
 import pandas as pd
 
 from pipeline.commands import Print
-from pipeline.expand.adaptive import progress, replay, stored_rows
 from pipeline.expand.run import Run
 from pipeline.execute.runner import execute
 from pipeline.expand.design import design_warnings
 from pipeline.expand.runs import case_label, cases, estimated_seconds, expand, run_ids
-from pipeline.expand.stopping import STATE_COLUMNS, case_states, judged, limits, run_ids_within
 from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
 from pipeline.store.inventory import Inventory, study_rows, take_inventory, version_rows
+from pipeline.store.row import STATE_COLUMNS
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
 
@@ -91,7 +94,7 @@ def summary_table(spec: Spec, rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: int = 2,
-              backend: str = "loky", scheduler: str | None = None, quiet: bool = False,
+              backend: str = "threads", scheduler: str | None = None, quiet: bool = False,
               rerun_stale: bool = False, say: Print = print) -> Store:
     """Run every missing run of the spec into its store and print the summary; return the store.
 
@@ -120,7 +123,8 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
         stored = store.scan()
         for path, why in stored.corrupt:
             say(f"corrupt chunk {path.name} ({why}): moved to {store.quarantine(path).name}; its runs are redone")
-        where = f"the dask cluster at {scheduler}" if backend == "dask" else f"{jobs} worker(s)"
+        where = {"dask": f"the dask cluster at {scheduler}", "loky": f"{jobs} worker process(es)"}.get(
+            backend, f"{jobs} thread(s)")
         run_seconds = estimated_seconds(spec) / spec.replicates / len(cases(spec))
 
         def fly(runs: Iterable[Run], n: int) -> None:
@@ -150,10 +154,14 @@ def study_table(spec: Spec, store: Store, expected: set[str]) -> pd.DataFrame:
     """The study's rows of this code version (for [stopping], those its decisions rest on; for an
     adaptive design, those its algorithms asked for)."""
     if spec.adaptive:
+        from pipeline.expand.adaptive import progress, stored_rows
+
         rows = version_rows(store.read_runs(STATE_COLUMNS), CODE_VERSION)
         return rows[rows["run_id"].isin(progress(spec, stored_rows(rows)).asked)]
     rows = study_rows(store.read_runs(STATE_COLUMNS), expected, CODE_VERSION)
     if spec.stopping:
+        from pipeline.expand.stopping import case_states, judged, run_ids_within
+
         rows = rows[rows["run_id"].isin(run_ids_within(spec, judged(case_states(spec, rows))))]
     return rows
 
@@ -161,6 +169,8 @@ def study_table(spec: Spec, store: Store, expected: set[str]) -> pd.DataFrame:
 def adapt(spec: Spec, store: Store, fly, where: str, say: Print) -> None:
     """[rare_event] / [worst_case]: each case's algorithm, its batches flown as it asks for them
     (what the store holds already is answered from it: a resumed study picks up where it stopped)."""
+    from pipeline.expand.adaptive import replay, stored_rows
+
     stored = stored_rows(version_rows(store.read_runs(STATE_COLUMNS), CODE_VERSION))
     for case in cases(spec):
         shown: set[int | None] = set()
@@ -183,6 +193,8 @@ def adapt(spec: Spec, store: Store, fly, where: str, say: Print) -> None:
 
 def rounds(spec: Spec, store: Store, expected: set[str], run, where: str, say: Print) -> None:
     """[stopping]: add a batch of replicates to every open case until every case has closed."""
+    from pipeline.expand.stopping import case_states, limits, run_ids_within
+
     while True:
         rows = study_rows(store.read_runs(STATE_COLUMNS), expected, CODE_VERSION)
         states = case_states(spec, rows)

@@ -1,4 +1,4 @@
-"""Stage 3: run batches of runs through joblib (loky on this machine, or a dask cluster).
+"""Stage 3: run batches of runs through joblib (threads or loky processes here, or a dask cluster).
 
 Results stream back as batches finish and are written in chunks, so memory
 stays flat however many runs a study has, and a kill loses only the chunk in
@@ -18,7 +18,9 @@ from typing import TYPE_CHECKING, Iterable, Iterator
 from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
-from pipeline.execute.tasks import run_batch
+from threadpoolctl import threadpool_limits
+
+from pipeline.execute.tasks import run_batch, run_batch_here
 from pipeline.expand.run import Run
 from pipeline.sim.lanes import W
 from pipeline.store.columns import table
@@ -82,8 +84,12 @@ class ChunkWriter:
 
 
 def backend_config(stack: ExitStack, backend: str, jobs: int, scheduler: str | None) -> None:
-    """Enter joblib's configuration for loky (``jobs`` processes) or an existing dask cluster."""
-    if backend == "dask":
+    """Enter joblib's configuration for ``jobs`` threads (BLAS pinned to one thread meanwhile),
+    ``jobs`` loky processes or an existing dask cluster."""
+    if backend == "threads":
+        stack.enter_context(threadpool_limits(limits=1))
+        stack.enter_context(parallel_config(backend="threading", n_jobs=jobs))
+    elif backend == "dask":
         from dask.distributed import Client  # the optional `dask` extra
 
         stack.enter_context(Client(scheduler))
@@ -93,7 +99,7 @@ def backend_config(stack: ExitStack, backend: str, jobs: int, scheduler: str | N
 
 
 def execute(runs: Iterable[Run], n_runs: int, run_seconds: float, store: Store, trace_hz: int,
-            jobs: int = 2, backend: str = "loky", scheduler: str | None = None, quiet: bool = False) -> int:
+            jobs: int = 2, backend: str = "threads", scheduler: str | None = None, quiet: bool = False) -> int:
     """Run ``n_runs`` runs (about ``run_seconds`` each), writing rows and kept traces to the store;
     return the rows written. On KeyboardInterrupt the finished rows are written first."""
     writer = ChunkWriter(store)
@@ -101,9 +107,12 @@ def execute(runs: Iterable[Run], n_runs: int, run_seconds: float, store: Store, 
     show = not quiet and sys.stderr.isatty()
     with ExitStack() as stack, tqdm(total=n_runs, unit="run", disable=not show, smoothing=0.05) as bar:
         backend_config(stack, backend, jobs, scheduler)
-        parent = os.getpid() if backend == "loky" else None  # dask workers outlive a client
-        results = Parallel(return_as="generator_unordered")(
-            delayed(run_batch)(b, trace_hz, parent) for b in batches(runs, size))
+        if backend == "threads":
+            tasks = (delayed(run_batch_here)(b, trace_hz) for b in batches(runs, size))
+        else:
+            parent = os.getpid() if backend == "loky" else None  # dask workers outlive a client
+            tasks = (delayed(run_batch)(b, trace_hz, parent) for b in batches(runs, size))
+        results = Parallel(return_as="generator_unordered")(tasks)
         try:
             for outcomes in results:
                 writer.add(outcomes)

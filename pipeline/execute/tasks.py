@@ -1,11 +1,13 @@
-"""What the parent sends to worker processes, and the early start of those processes.
+"""What joblib runs for a batch of runs, and the early warm-up of whoever will run it.
 
-The functions here import the worker's code only when a worker calls them, so
-the parent never loads the compiled kernel. A worker's first run costs it
-about a second: its imports, and loading the kernel from numba's cache.
-``start_workers`` asks the loky pool that the study will use for that work at
-once, from a thread, before the parent reads its spec; joblib then reuses the
-warm workers (same configuration).
+The thread engine (the default on this machine) flies batches in threads of
+the `pipeline run` process itself: the compiled kernel releases the GIL, so
+two threads use two cores, and nothing pays a second interpreter's start.
+``start_warmup`` loads the kernel from numba's cache in a background thread
+while the parent reads its spec. Worker processes (loky, dask) import the
+worker's code only when they call ``run_batch``, so that parent never loads
+the kernel; a loky worker's first run costs it about a second (its imports
+and the kernel), which ``start_workers`` asks of the pool at once.
 """
 
 from __future__ import annotations
@@ -26,6 +28,22 @@ def run_batch(runs: list[Run], trace_hz: int, parent: int | None = None) -> list
     return worker.run_batch(runs, trace_hz, parent)
 
 
+def run_batch_here(runs: list[Run], trace_hz: int) -> list[Outcome]:
+    """In a thread of this process: ``worker.simulate_runs`` (the study pinned BLAS to one thread
+    for the whole process: ``threadpool_limits`` is process-wide, so a thread may not set it)."""
+    from pipeline.execute import worker
+
+    return worker.simulate_runs(runs, trace_hz)
+
+
+def load_kernel() -> None:
+    """Import the worker code and load the compiled kernel into this process."""
+    from pipeline.execute import worker  # noqa: F401  (what run_batch_here imports)
+    from pipeline.sim import RunParams, simulate
+
+    simulate(RunParams(duration_s=0.01))
+
+
 def warm(parent: int) -> None:
     """In a worker: tie it to its parent, import the worker code and load the kernel."""
     from pipeline.execute.worker import tie_to_parent
@@ -33,6 +51,18 @@ def warm(parent: int) -> None:
 
     tie_to_parent(parent)
     simulate(RunParams(duration_s=0.01))
+
+
+def start_warmup(backend: str, jobs: int) -> threading.Thread | None:
+    """Start what the backend's first batch would wait for: the kernel of this process (threads),
+    or ``jobs`` warm loky workers; join the thread before the process ends."""
+    if backend == "threads":
+        thread = threading.Thread(target=load_kernel, name="load-kernel", daemon=True)
+        thread.start()
+        return thread
+    if backend == "loky" and jobs > 1:
+        return start_workers(jobs)
+    return None
 
 
 def start_workers(jobs: int) -> threading.Thread:

@@ -20,8 +20,7 @@ import warnings
 import zlib
 
 import numpy as np
-from scipy import stats
-from scipy.stats import qmc
+from scipy import special
 
 from pipeline.spec.designs import columns, correlation_matrix
 from pipeline.spec.load import Spec
@@ -49,6 +48,8 @@ def saltelli_points(spec: Spec) -> np.ndarray:
 
 def qmc_points(spec: Spec) -> np.ndarray:
     """The study's scrambled LHS or Sobol design, one point per replicate."""
+    from scipy.stats import qmc  # only for these designs: scipy.stats takes half a second to load
+
     d = len(columns(spec.dispersions))
     engine = (qmc.LatinHypercube(d, seed=design_seed(spec)) if spec.sampler == "lhs"
               else qmc.Sobol(d, scramble=True, seed=design_seed(spec)))
@@ -67,7 +68,7 @@ def copula(u: np.ndarray, spec: Spec) -> np.ndarray:
     if not spec.correlations:
         return u
     L = np.linalg.cholesky(correlation_matrix(spec.dispersions, spec.correlations))
-    return stats.norm.cdf(stats.norm.ppf(u) @ L.T)
+    return special.ndtr(special.ndtri(u) @ L.T)  # scipy.stats.norm's cdf and ppf
 
 
 def marginals(u: np.ndarray, spec: Spec) -> np.ndarray:
@@ -76,7 +77,7 @@ def marginals(u: np.ndarray, spec: Spec) -> np.ndarray:
     out = np.empty_like(u)
     i = 0
     for d in spec.dispersions:
-        out[:, i:i + d.width] = d.values(u[:, i:i + d.width])
+        out[:, i:i + d.width] = d.ppf(u[:, i:i + d.width])
         i += d.width
     return out
 

@@ -22,7 +22,6 @@ from analysis.stats.intervals import (mean_interval, proportion_interval, succes
 from analysis.stats.summary import fails_requirements
 from pipeline.expand.runs import cases, expand
 from pipeline.spec.load import Spec
-from pipeline.store.row import METRIC_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -94,10 +93,6 @@ def limits(states: dict[str, CaseState]) -> dict[str, int]:
 def judged(states: dict[str, CaseState]) -> dict[str, int]:
     """Replicates per case that the decisions so far rest on (what the analysis reads)."""
     return {k: s.judged for k, s in states.items()}
-
-
-# what a design's decisions read of a row: its identity, outcome and every metric
-STATE_COLUMNS = ["run_id", "code_version", "case_id", "replicate", "status", "t_end_s", *METRIC_COLUMNS]
 
 
 def run_ids_within(spec: Spec, per_case: dict[str, int]) -> set[str]:

@@ -313,12 +313,13 @@ def lane_metrics(A: np.ndarray, l: int, dt: float, n_updates: int, n_saturated: 
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.ndarray, np.ndarray]:
     """Fly a batch; return each lane's metrics (L x ``METRIC_NAMES``) and trace rows filled.
 
     ``trace`` is (L, rows, TRACE_COLUMNS) when the runs keep a time series (else rows = 0);
     ``rngs`` holds W generators, lane l's own drawing its process noise (a block per attitude period).
+    It runs without the GIL (``nogil``): the thread engine flies batches in several threads at once.
     """
     n_lanes = b.controller.shape[0]
     A = np.zeros(ln.ROWS * W)

@@ -362,7 +362,7 @@ def box(dispersions: tuple[Dispersion, ...]) -> list[tuple[float, float]]:
     """Each column's range: its distribution's 1e-12 and 1 - 1e-12 quantiles (bounds when truncated)."""
     out = []
     for d in dispersions:
-        lo, hi = (float(v) for v in d.frozen.ppf([1e-12, 1 - 1e-12]))
+        lo, hi = (float(v) for v in d.ppf([1e-12, 1 - 1e-12]))
         out += [(lo, hi)] * d.width
     return out
 

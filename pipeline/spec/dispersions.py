@@ -1,8 +1,12 @@
-"""Per-run random draws of parameters: uniform, normal and truly truncated normal (scipy.stats).
+"""Per-run random draws of parameters: uniform, normal and truly truncated normal.
 
 Every draw maps a uniform through the distribution's inverse CDF; where the
 uniforms come from (each parameter's own stream of the replicate's seed, or a
-design) is ``pipeline/expand/design.py``'s business.
+design) is ``pipeline/expand/design.py``'s business. The uniform and normal
+inverse CDFs are scipy.stats's own formulas (an affine map, and
+``scipy.special.ndtri``), bit for bit (tests/test_dispersions.py); a truncated
+normal takes ``scipy.stats.truncnorm``, imported only then: scipy.stats
+takes half a second to load, a third of a short study's start-up.
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 DISTRIBUTIONS = {
     "uniform": ("low", "high"),
@@ -30,14 +34,23 @@ class Dispersion:
     args: tuple[tuple[str, float], ...]  # (argument, value) in DISTRIBUTIONS order
     per_axis: bool = False
 
-    @cached_property
-    def frozen(self) -> stats.rv_continuous:
-        """The scipy.stats distribution (made once: freezing costs more than a draw)."""
-        a = dict(self.args)
+    def ppf(self, u: np.ndarray | list[float]) -> np.ndarray:
+        """The inverse CDF at ``u``, as scipy.stats computes it (``q * scale + loc``); a truncated
+        normal through its own ppf: true truncation, no redraw."""
+        a, u = dict(self.args), np.asarray(u, dtype=float)
         if self.dist == "uniform":
-            return stats.uniform(a["low"], a["high"] - a["low"])
+            return u * (a["high"] - a["low"]) + a["low"]
         if self.dist == "normal":
-            return stats.norm(a["mean"], a["std"])
+            return special.ndtri(u) * a["std"] + a["mean"]
+        return self.truncated.ppf(u)
+
+    @cached_property
+    def truncated(self) -> "scipy.stats.rv_continuous":  # noqa: F821
+        """The frozen ``scipy.stats.truncnorm`` of a truncated normal (made once: freezing costs
+        more than a draw)."""
+        from scipy import stats
+
+        a = dict(self.args)
         lo, hi = (a["low"] - a["mean"]) / a["std"], (a["high"] - a["mean"]) / a["std"]
         return stats.truncnorm(lo, hi, loc=a["mean"], scale=a["std"])
 
@@ -55,11 +68,6 @@ class Dispersion:
         """The first ``tries`` draws' uniforms of a run (tries x width): its stream, in order, so
         that try t is the same however many are asked for."""
         return self.stream(run_seed).random((tries, self.width))
-
-    def values(self, u: np.ndarray) -> np.ndarray:
-        """Draws from the distribution by its inverse CDF (a truncated normal through its own ppf:
-        true truncation)."""
-        return self.frozen.ppf(u)
 
 
 def as_parameters(values: np.ndarray, dispersions: tuple[Dispersion, ...]) -> dict[str, object]:

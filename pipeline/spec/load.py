@@ -215,7 +215,7 @@ def parse_dispersion(path: Path, name: str, table: Any) -> Dispersion:
 
 def check_support(path: Path, key: str, d: Dispersion) -> None:
     """Refuse a distribution whose bulk (7 sigma, or its bounds) reaches invalid values."""
-    lo, hi = d.frozen.ppf([1e-12, 1 - 1e-12])
+    lo, hi = d.ppf([1e-12, 1 - 1e-12])
     for end in (lo, hi):
         try:
             RunParams(**{d.name: float(end)})

@@ -135,19 +135,22 @@ def speedup(folder: Path) -> None:
           "(interpreter, imports, loading the compiled kernel)")
 
 
-def study_ratio(folder: Path) -> None:
+def study_ratio(folder: Path, repeats: int = 3) -> None:
     """A whole `pipeline run --jobs 2` of 240 runs of 100 s at 5000 Hz (warm cache), against the
     floor: the bare RK4 loop's time for those 240 runs, shared by two cores (target <= 0.8, issue 8);
-    with the thread engine (the default) and with loky worker processes."""
+    with the thread engine (the default) and with loky worker processes. The floor is measured
+    before each study; the ratio takes the fastest of each (noise on this machine only adds time)."""
     timed_run(spec_file(folder, 2, 1.0), folder / "warm-cache", 2)  # the compiled cache exists
     spec = spec_file(folder, 40, 100.0)
-    walls = {b: [timed_run(spec, folder / f"study-{b}{i}", 2, b) for i in range(3)] for b in ("threads", "loky")}
-    floor = floor_seconds(500_000, 2e-4)
-    share = 240 * floor / 2
-    print(f"study: floor {floor:.4f} s per run -> 240 x floor / 2 = {share:.2f} s")
-    for backend, w in walls.items():
-        print(f"  240 runs of 100 s, --backend {backend}: {min(w):.2f} s (best of 3, whole process); "
-              f"ratio {min(w) / share:.2f} (target <= 0.8)")
+    for backend in ("threads", "loky"):
+        floors, walls = [], []
+        for i in range(repeats):
+            floors.append(floor_seconds(500_000, 2e-4))
+            walls.append(timed_run(spec, folder / f"study-{backend}{i}", 2, backend))
+        share = 240 * min(floors) / 2
+        print(f"study, --backend {backend}: 240 runs of 100 s in {min(walls):.2f} s (whole process, best of "
+              f"{repeats}: {', '.join(f'{w:.2f}' for w in walls)}) against 240 x floor / 2 = {share:.2f} s "
+              f"-> ratio {min(walls) / share:.2f} (target <= 0.8)")
 
 
 def memory_while_running(spec: Path, store: Path) -> tuple[list[float], float]:

@@ -101,10 +101,10 @@ def positive_float(text: str) -> float:
 def long_lived() -> Iterator[None]:
     """Run no garbage collection while a command's modules import, then freeze what they made.
 
-    The imports make over a million objects that live as long as the process; the
-    cyclic collector would traverse them again and again, and once more at exit
-    (about 0.5 s of a `pipeline run`: benchmarks/bench_pipeline.py). ``gc.freeze``
-    puts them out of its reach; what the command makes afterwards is collected as usual.
+    The imports make objects by the tens of thousands that live as long as the
+    process; the cyclic collector would traverse them again and again while they
+    load, and once more at exit. ``gc.freeze`` puts them out of its reach; what the
+    command makes afterwards is collected as usual.
     """
     enabled = gc.isenabled()
     gc.disable()

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from hypothesis.extra.numpy import arrays
 from scipy import stats
 
 from pipeline.expand.runs import expand
@@ -12,7 +11,7 @@ from pipeline.expand.runs import replicate_seed
 from pipeline.spec import load_spec
 from pipeline.spec.dispersions import Dispersion
 
-UNIFORMS = arrays(float, 6, elements=st.floats(1e-12, 1 - 1e-12))
+UNIFORMS = st.lists(st.floats(1e-12, 1 - 1e-12), min_size=6, max_size=6).map(np.array)
 
 
 def test_runs_are_cases_times_replicates_with_unique_ids(tiny_spec):

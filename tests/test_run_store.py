@@ -49,18 +49,27 @@ def test_what_a_command_imports_is_frozen_out_of_the_collectors_reach_which_then
         gc.unfreeze()
 
 
-def test_a_plain_study_runs_without_loading_scipy_stats(tiny_spec, tmp_path):
-    """scipy.stats takes half a second to import (a third of a short study's start-up): a study
-    without stopping rules, adaptive designs, truncated normals or QMC designs never loads it."""
+def test_a_plain_study_reaches_its_first_batch_without_pandas_and_never_loads_scipy_stats(tiny_spec, tmp_path):
+    """pandas and scipy.stats take most of a second to import, a third of a short study's start-up:
+    the way to the first batch (spec, store scan, inventory, expansion) needs neither, and a study
+    without stopping rules, adaptive designs, truncated normals or QMC designs never loads scipy.stats."""
+    store = tmp_path / "s"
+    run_study(tiny_spec(replicates=1), store, **QUIET)  # stored rows for the scan to read
     code = textwrap.dedent(f"""
         import sys
-        from pipeline.cli import main
-        assert main(["run", {str(tiny_spec(replicates=2))!r}, "--store", {str(tmp_path / 's')!r}, "--quiet"]) == 0
-        print("loaded:", sorted(m for m in sys.modules if m.split(".")[:2] == ["scipy", "stats"]))
+        import pipeline.commands.run as run
+        real, loaded = run.execute, lambda: sorted(m for m in ("pandas", "scipy.stats") if m in sys.modules)
+        def execute(*args, **kwargs):
+            print("at the first batch:", loaded())
+            return real(*args, **kwargs)
+        run.execute = execute
+        run.run_study({str(tiny_spec(replicates=2))!r}, {str(store)!r}, quiet=True)
+        print("at the end:", loaded())
         """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.splitlines()[-1] == "loaded: []"
-
+    assert "tiny: 8 runs, 4 already stored, running 4" in out
+    assert "at the first batch: []" in out.splitlines()
+    assert out.splitlines()[-1] == "at the end: ['pandas']"
 
 def test_a_second_run_on_a_finished_store_runs_nothing(tiny_spec, tmp_path, capsys):
     spec = tiny_spec(replicates=2)

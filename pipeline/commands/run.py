@@ -1,15 +1,15 @@
 """`pipeline run SPEC`: run what the store is missing, then print a summary per case.
 
-The stopping rules and the adaptive designs load scipy.stats (half a second of
-a short study's start-up), so they are imported only for a spec that has one.
+Nothing on the way to the first batch loads pandas or scipy.stats (together
+most of a second of a short study's start-up): the summary's pandas loads while
+the runs fly (``pipeline/execute/tasks.py``), and the stopping rules and the
+adaptive designs, which need scipy.stats, are imported only for a spec that has one.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any, Iterable
-
-import pandas as pd
 
 from pipeline.commands import Print
 from pipeline.expand.run import Run
@@ -79,20 +79,6 @@ def check_version(store: Store, inventory: Inventory, rerun_stale: bool) -> bool
                     f"({store.stale}) and redo them")
 
 
-def summary_table(spec: Spec, rows: pd.DataFrame) -> pd.DataFrame:
-    """Per case: runs stored, ok / diverged / error counts and mean MSE x, y, z."""
-    labels = {c.case_id: case_label(c.values) for c in cases(spec)}
-    g = rows.groupby("case_id", sort=False)
-    out = pd.DataFrame({"n": g.size()})
-    for status in ("ok", "diverged", "error"):
-        out[status] = g["status"].apply(lambda s, status=status: int((s == status).sum()))
-    for m in ("mse_x", "mse_y", "mse_z"):
-        out[m] = g[m].mean()
-    out = out.loc[[c for c in labels if c in out.index]]
-    out.index = pd.Index([labels[c] for c in out.index], name="case")
-    return out
-
-
 def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: int = 2,
               backend: str = "threads", scheduler: str | None = None, quiet: bool = False,
               rerun_stale: bool = False, say: Print = print) -> Store:
@@ -109,7 +95,7 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
         change = spec_change(store, spec)
         stored = store.scan()
         # an adaptive design's runs are known as it goes: every stored row counts as the study's
-        expected = set(stored.rows["run_id"]) if spec.adaptive else run_ids(spec)
+        expected = {r.run_id for r in stored.rows} if spec.adaptive else run_ids(spec)
         inventory = take_inventory(stored, expected, CODE_VERSION)
         rerun = check_version(store, inventory, rerun_stale)
         if rerun:  # the checks are passed: from here on the store is written
@@ -143,27 +129,11 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
                 f"{len(inventory.missing)} on {where}")
             if inventory.missing:
                 run(inventory.missing)
-    with pd.option_context("display.width", 160, "display.max_columns", 20,
-                           "display.float_format", "{:.4g}".format):
-        say(summary_table(spec, study_table(spec, store, expected)).to_string())
+    from pipeline.commands.summary import summary_text  # pandas: loaded while the runs fly
+
+    say(summary_text(spec, store, expected))
     say(f"store: {store.root}")
     return store
-
-
-def study_table(spec: Spec, store: Store, expected: set[str]) -> pd.DataFrame:
-    """The study's rows of this code version (for [stopping], those its decisions rest on; for an
-    adaptive design, those its algorithms asked for)."""
-    if spec.adaptive:
-        from pipeline.expand.adaptive import progress, stored_rows
-
-        rows = version_rows(store.read_runs(STATE_COLUMNS), CODE_VERSION)
-        return rows[rows["run_id"].isin(progress(spec, stored_rows(rows)).asked)]
-    rows = study_rows(store.read_runs(STATE_COLUMNS), expected, CODE_VERSION)
-    if spec.stopping:
-        from pipeline.expand.stopping import case_states, judged, run_ids_within
-
-        rows = rows[rows["run_id"].isin(run_ids_within(spec, judged(case_states(spec, rows))))]
-    return rows
 
 
 def adapt(spec: Spec, store: Store, fly, where: str, say: Print) -> None:

@@ -84,5 +84,4 @@ def stopping_lines(spec: Spec, store: Store, version: str) -> list[str]:
 
 def other_versions(stored: StoredRows, version: str) -> set[str]:
     """Ids of rows made by other code versions (of an adaptive study they are stale, not foreign)."""
-    rows = stored.rows
-    return set(rows.loc[rows["code_version"] != version, "run_id"])
+    return {r.run_id for r in stored.rows if r.code_version != version}

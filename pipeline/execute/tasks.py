@@ -4,7 +4,7 @@ The thread engine (the default on this machine) flies batches in threads of
 the `pipeline run` process itself: the compiled kernel releases the GIL, so
 two threads use two cores, and nothing pays a second interpreter's start.
 ``start_warmup`` loads the kernel from numba's cache in a background thread
-while the parent reads its spec. Worker processes (loky, dask) import the
+while the parent reads its spec, then pandas while the first batches fly. Worker processes (loky, dask) import the
 worker's code only when they call ``run_batch``, so that parent never loads
 the kernel; a loky worker's first run costs it about a second (its imports
 and the kernel), which ``start_workers`` asks of the pool at once.
@@ -37,11 +37,14 @@ def run_batch_here(runs: list[Run], trace_hz: int) -> list[Outcome]:
 
 
 def load_kernel() -> None:
-    """Import the worker code and load the compiled kernel into this process."""
+    """Import the worker code and load the compiled kernel into this process; then the store
+    reader's modules (pyarrow.dataset and pandas, for the summary), which the runs need not wait for."""
     from pipeline.execute import worker  # noqa: F401  (what run_batch_here imports)
     from pipeline.sim import RunParams, simulate
 
     simulate(RunParams(duration_s=0.01))
+    import pandas  # noqa: F401
+    import pyarrow.dataset  # noqa: F401
 
 
 def warm(parent: int) -> None:

@@ -10,10 +10,12 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from pipeline.store.store import StoredRows
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclass(frozen=True)
@@ -37,16 +39,17 @@ class Inventory:
 
 def take_inventory(stored: StoredRows, expected: set[str], version: str) -> Inventory:
     """Set the stored rows against the spec's run ids and the code version."""
-    rows = stored.rows
-    of_spec = rows["run_id"].isin(expected)
-    current = of_spec & (rows["code_version"] == version)
-    stale = rows[of_spec & ~current]
-    done = rows[current].drop_duplicates("run_id")
+    of_spec = [r for r in stored.rows if r.run_id in expected]
+    current = [r for r in of_spec if r.code_version == version]
+    stale = [r for r in of_spec if r.code_version != version]
+    done: dict[str, str] = {}  # run id: status of its first row
+    for r in current:
+        done.setdefault(r.run_id, r.status)
     return Inventory(
-        expected=set(expected), done=set(done["run_id"]), stale=len(stale),
-        stale_versions=tuple(sorted({v if isinstance(v, str) else "unknown" for v in stale["code_version"]})),
-        stale_files=tuple(dict.fromkeys(stale["file"])), foreign=int((~of_spec).sum()),
-        duplicates=int(current.sum()) - len(done), statuses=Counter(done["status"]))
+        expected=set(expected), done=set(done), stale=len(stale),
+        stale_versions=tuple(sorted({r.code_version or "unknown" for r in stale})),
+        stale_files=tuple(dict.fromkeys(r.file for r in stale)), foreign=len(stored.rows) - len(of_spec),
+        duplicates=len(current) - len(done), statuses=Counter(done.values()))
 
 
 def study_rows(runs: pd.DataFrame, expected: set[str], version: str) -> pd.DataFrame:

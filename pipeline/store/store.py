@@ -16,11 +16,9 @@ import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import TYPE_CHECKING, Iterator, NamedTuple
 
-import pandas as pd
 import pyarrow as pa
-import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import tomli_w
 
@@ -28,12 +26,25 @@ from pipeline.errors import StoreBusy, StorePathError
 from pipeline.store.columns import SCHEMA
 from pipeline.version import CODE_VERSION, installed
 
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+class StoredRow(NamedTuple):
+    """The identity of one stored row: what the inventory sets against the spec."""
+
+    run_id: str
+    code_version: str | None  # None in a chunk older than the column
+    status: str
+    file: Path
+
 
 @dataclass(frozen=True)
 class StoredRows:
-    """The identity of every readable stored row, and the chunk files that cannot be read."""
+    """The identity of every readable stored row (plain Python: a run's start needs no pandas),
+    and the chunk files that cannot be read."""
 
-    rows: pd.DataFrame  # run_id, code_version (None in a chunk older than the column), status, file
+    rows: list[StoredRow]
     corrupt: list[tuple[Path, str]]
 
 
@@ -111,20 +122,19 @@ class Store:
 
     def scan(self) -> StoredRows:
         """Read every chunk whole; a file that fails to read (truncated, corrupt) is reported."""
-        parts = []
+        rows: list[StoredRow] = []
         corrupt = []
         for path in self.part_files():
-            try:
-                t = pq.read_table(path)
+            try:  # pq.read_table would load pyarrow.dataset, and with it pandas
+                with pq.ParquetFile(path) as chunk:
+                    t = chunk.read()
             except (OSError, pa.ArrowException) as err:
                 corrupt.append((path, str(err).splitlines()[0]))
                 continue
             n = t.num_rows
             version = t.column("code_version").to_pylist() if "code_version" in t.column_names else [None] * n
-            parts.append(pd.DataFrame({"run_id": t.column("run_id").to_pylist(), "code_version": version,
-                                       "status": t.column("status").to_pylist(), "file": [path] * n}))
-        rows = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(
-            columns=["run_id", "code_version", "status", "file"])
+            rows += [StoredRow(r, v, s, path) for r, v, s in zip(t.column("run_id").to_pylist(), version,
+                                                                t.column("status").to_pylist())]
         return StoredRows(rows, corrupt)
 
     def quarantine(self, path: Path) -> Path:
@@ -162,6 +172,8 @@ class Store:
 
     def read_runs(self, columns: list[str] | None = None) -> pd.DataFrame:
         """Every stored row in this code's schema (a column a chunk lacks reads as null)."""
+        import pyarrow.dataset as ds  # it loads pandas: a third of a second that a run's start skips
+
         files = self.part_files()
         table = ds.dataset(files, schema=SCHEMA, format="parquet").to_table(columns=columns) if files \
             else SCHEMA.empty_table().select(columns or SCHEMA.names)

@@ -9,7 +9,7 @@ import os
 import signal
 import sys
 from contextlib import contextmanager
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, NoReturn
 
 from pipeline.errors import RUN_ERRORS, USAGE_ERRORS, SpecError
 from pipeline.execute.tasks import start_warmup
@@ -178,5 +178,14 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
 
+def script() -> NoReturn:
+    """The `pipeline` console script (and `python -m pipeline.cli`): ``main``, then exit with its
+    status. What the command made is frozen first (``gc.freeze``): the interpreter's last
+    collection at exit would otherwise traverse all of it once more, to free nothing."""
+    status = main()
+    gc.freeze()
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    script()

@@ -49,6 +49,20 @@ def test_what_a_command_imports_is_frozen_out_of_the_collectors_reach_which_then
         gc.unfreeze()
 
 
+def test_the_script_exits_with_the_status_of_main_and_leaves_its_objects_frozen(tiny_spec, monkeypatch):
+    import gc
+
+    from pipeline.cli import script
+
+    gc.unfreeze()
+    for argv, status in ((["expand", str(tiny_spec())], 0), (["expand", "no-such-spec.toml"], 2)):
+        monkeypatch.setattr(sys, "argv", ["pipeline", *argv])
+        with pytest.raises(SystemExit) as stop:
+            script()
+        assert stop.value.code == status and gc.get_freeze_count() > 0
+        gc.unfreeze()
+
+
 def test_a_plain_study_reaches_its_first_batch_without_pandas_and_never_loads_scipy_stats(tiny_spec, tmp_path):
     """pandas and scipy.stats take most of a second to import, a third of a short study's start-up:
     the way to the first batch (spec, store scan, inventory, expansion) needs neither, and a study

@@ -70,7 +70,7 @@ def timed_run(spec: Path, store: Path, jobs: int, backend: str = "threads") -> f
 def overhead(folder: Path) -> None:
     """Per-run cost of expand + dispatch + store, apart from the fixed cost of a study.
 
-    Two studies of 20 s runs (warm workers): the difference of their (wall x 2 - compute)
+    Two studies of 20 s runs (kernel loaded): the difference of their (wall x 2 - compute)
     over the difference of their run counts is the per-run overhead.
     """
     t = time.perf_counter()
@@ -196,9 +196,9 @@ def memory(folder: Path) -> None:
 
 
 def snr_wall(folder: Path) -> None:
-    """Wall time of the main study on two workers."""
+    """Wall time of the main study on two threads (the default)."""
     wall = timed_run(REPO / "studies" / "snr.toml", folder / "snr", 2)
-    print(f"studies/snr.toml: 2103 runs in {wall:.0f} s on 2 workers")
+    print(f"studies/snr.toml: 2103 runs in {wall:.0f} s on 2 threads")
 
 
 def main() -> None:

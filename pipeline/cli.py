@@ -103,8 +103,9 @@ def long_lived() -> Iterator[None]:
 
     The imports make objects by the tens of thousands that live as long as the
     process; the cyclic collector would traverse them again and again while they
-    load, and once more at exit. ``gc.freeze`` puts them out of its reach; what the
-    command makes afterwards is collected as usual.
+    load, and once more at exit. ``gc.freeze`` puts them out of its reach (and with
+    them what cyclic garbage the imports left: a bounded one-off); what the command
+    makes afterwards is collected as usual.
     """
     enabled = gc.isenabled()
     gc.disable()

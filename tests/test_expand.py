@@ -1,7 +1,6 @@
 """Expansion: counts, ids, seeds shared across cases, dispersion draws."""
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
@@ -98,6 +97,12 @@ def test_truncated_normal_draws_are_scipy_stats_truncnorm(u, low, span):
     a, b = (low - 1.0) / 0.2, (high - 1.0) / 0.2  # the standardised bounds, as scipy's docs give them
     np.testing.assert_array_equal(d.ppf(u), stats.truncnorm(a, b, loc=1.0, scale=0.2).ppf(u))
     assert np.all((low <= d.ppf(u)) & (d.ppf(u) <= high))
+
+
+def test_a_symmetric_truncated_normal_has_its_mean_as_median_and_its_bounds_as_ends():
+    d = Dispersion("mass_scale", "truncnorm", (("mean", 1.0), ("std", 0.2), ("low", 0.9), ("high", 1.1)))
+    lo, median, hi = d.ppf([0.0, 0.5, 1.0])
+    assert (lo, hi) == (0.9, 1.1) and abs(median - 1.0) < 1e-12
 
 
 def test_adding_a_dispersion_moves_no_other_draw(write_spec):

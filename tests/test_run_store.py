@@ -19,6 +19,9 @@ QUIET = {"quiet": True, "say": lambda s: None}
 
 
 def test_one_and_two_jobs_give_identical_rows_in_threads_and_in_processes(tiny_spec, tmp_path):
+    from pipeline.sim.kernel import fly
+
+    assert fly.targetoptions["nogil"]  # else the two threads would take turns, not two cores
     spec = tiny_spec(replicates=6)  # 24 runs: batches of 3 on two threads (or workers) at once
     run_study(spec, tmp_path / "one", jobs=1, **QUIET)
     run_study(spec, tmp_path / "threads", jobs=2, backend="threads", **QUIET)
@@ -84,6 +87,11 @@ def test_a_plain_study_reaches_its_first_batch_without_pandas_and_never_loads_sc
     assert "tiny: 8 runs, 4 already stored, running 4" in out
     assert "at the first batch: []" in out.splitlines()
     assert out.splitlines()[-1] == "at the end: ['pandas']"
+
+def test_an_unknown_backend_is_refused_by_name(tiny_spec, tmp_path):
+    with pytest.raises(ValueError, match="threads, loky or dask, got 'threading'"):
+        run_study(tiny_spec(replicates=1), tmp_path / "s", backend="threading", **QUIET)
+
 
 def test_a_second_run_on_a_finished_store_runs_nothing(tiny_spec, tmp_path, capsys):
     spec = tiny_spec(replicates=2)

@@ -36,7 +36,7 @@ def expand_study(spec_path: str | Path, jobs: int = 2, say: Print = print) -> pd
     say(f"dispersions: {dispersed}")
     for line in design_lines(spec):
         say(line)
-    say(f"estimated compute: {seconds:.1f} s on one core, {seconds / jobs:.1f} s on {jobs} workers")
+    say(f"estimated compute: {seconds:.1f} s on one core, {seconds / jobs:.1f} s on {jobs} cores")
     return table
 
 

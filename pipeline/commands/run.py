@@ -17,8 +17,7 @@ from pipeline.execute.runner import execute
 from pipeline.expand.design import design_warnings
 from pipeline.expand.runs import case_label, cases, estimated_seconds, expand, run_ids
 from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
-from pipeline.store.inventory import Inventory, study_rows, take_inventory, version_rows
-from pipeline.store.row import STATE_COLUMNS
+from pipeline.store.inventory import STATE_COLUMNS, Inventory, study_rows, take_inventory, version_rows
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
 
@@ -85,7 +84,7 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
     """Run every missing run of the spec into its store and print the summary; return the store.
 
     Nothing is written before the spec, the store's folder and the code version are checked.
-    Runs are expanded as the workers take them, so memory does not grow with the study.
+    Runs are expanded as they are dispatched, so memory does not grow with the study.
     """
     spec = load_spec(spec_path)
     for line in design_warnings(spec):

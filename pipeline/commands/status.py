@@ -11,8 +11,7 @@ from pipeline.expand.runs import case_label, cases, run_ids
 from pipeline.expand.stopping import case_states, limits, run_ids_within
 from pipeline.spec.load import Spec, SpecError, load_spec
 from pipeline.expand.adaptive import progress, stored_rows
-from pipeline.store.row import STATE_COLUMNS
-from pipeline.store.inventory import study_rows, take_inventory, version_rows
+from pipeline.store.inventory import STATE_COLUMNS, study_rows, take_inventory, version_rows
 from pipeline.store.store import Store, StoredRows
 from pipeline.version import CODE_VERSION
 

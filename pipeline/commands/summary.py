@@ -6,8 +6,7 @@ import pandas as pd
 
 from pipeline.expand.runs import case_label, cases
 from pipeline.spec.load import Spec
-from pipeline.store.inventory import study_rows, version_rows
-from pipeline.store.row import STATE_COLUMNS
+from pipeline.store.inventory import STATE_COLUMNS, study_rows, version_rows
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
 

@@ -31,7 +31,7 @@ from pipeline.version import CODE_VERSION
 if TYPE_CHECKING:
     from pipeline.execute.worker import Outcome
 
-BATCH_SECONDS = 0.5  # compute per dispatched task: loky's ~2 ms dispatch is then < 1%
+BATCH_SECONDS = 0.5  # compute per dispatched task: a dispatch's ~2 ms (loky) is then < 1%
 CHUNK_ROWS = 500  # rows per Parquet chunk at most
 CHUNK_SECONDS = 10.0  # and at least one chunk this often, so a kill loses little
 
@@ -89,13 +89,15 @@ def backend_config(stack: ExitStack, backend: str, jobs: int, scheduler: str | N
     if backend == "threads":
         stack.enter_context(threadpool_limits(limits=1))
         stack.enter_context(parallel_config(backend="threading", n_jobs=jobs))
+    elif backend == "loky":
+        stack.enter_context(parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1))
     elif backend == "dask":
         from dask.distributed import Client  # the optional `dask` extra
 
         stack.enter_context(Client(scheduler))
         stack.enter_context(parallel_config(backend="dask", n_jobs=-1))
     else:
-        stack.enter_context(parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1))
+        raise ValueError(f"backend must be threads, loky or dask, got {backend!r}")
 
 
 def execute(runs: Iterable[Run], n_runs: int, run_seconds: float, store: Store, trace_hz: int,

@@ -4,7 +4,8 @@ The thread engine (the default on this machine) flies batches in threads of
 the `pipeline run` process itself: the compiled kernel releases the GIL, so
 two threads use two cores, and nothing pays a second interpreter's start.
 ``start_warmup`` loads the kernel from numba's cache in a background thread
-while the parent reads its spec, then pandas while the first batches fly. Worker processes (loky, dask) import the
+while the parent reads its spec, then pandas (for the summary), usually while
+the first batches fly. Worker processes (loky, dask) import the
 worker's code only when they call ``run_batch``, so that parent never loads
 the kernel; a loky worker's first run costs it about a second (its imports
 and the kernel), which ``start_workers`` asks of the pool at once.
@@ -29,8 +30,9 @@ def run_batch(runs: list[Run], trace_hz: int, parent: int | None = None) -> list
 
 
 def run_batch_here(runs: list[Run], trace_hz: int) -> list[Outcome]:
-    """In a thread of this process: ``worker.simulate_runs`` (the study pinned BLAS to one thread
-    for the whole process: ``threadpool_limits`` is process-wide, so a thread may not set it)."""
+    """In a thread of this process: ``worker.simulate_runs``. The study pinned BLAS to one thread
+    around all of its batches (``backend_config``): threadpoolctl sets a library's global thread
+    count, which threads entering and leaving their own limits at once would race on."""
     from pipeline.execute import worker
 
     return worker.simulate_runs(runs, trace_hz)
@@ -38,7 +40,7 @@ def run_batch_here(runs: list[Run], trace_hz: int) -> list[Outcome]:
 
 def load_kernel() -> None:
     """Import the worker code and load the compiled kernel into this process; then the store
-    reader's modules (pyarrow.dataset and pandas, for the summary), which the runs need not wait for."""
+    reader's modules (pyarrow.dataset and pandas, for the summary), which no run waits for."""
     from pipeline.execute import worker  # noqa: F401  (what run_batch_here imports)
     from pipeline.sim import RunParams, simulate
 

@@ -4,7 +4,7 @@ Every draw maps a uniform through the distribution's inverse CDF; where the
 uniforms come from (each parameter's own stream of the replicate's seed, or a
 design) is ``pipeline/expand/design.py``'s business. The uniform and normal
 inverse CDFs are scipy.stats's own formulas (an affine map, and
-``scipy.special.ndtri``), bit for bit (tests/test_dispersions.py); a truncated
+``scipy.special.ndtri``), bit for bit (tests/test_expand.py); a truncated
 normal takes ``scipy.stats.truncnorm``, imported only then: scipy.stats
 takes half a second to load, a third of a short study's start-up.
 """

@@ -12,10 +12,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from pipeline.store.row import METRIC_COLUMNS
 from pipeline.store.store import StoredRows
 
 if TYPE_CHECKING:
     import pandas as pd
+
+# what a summary or a design's decisions read of a row: its identity, outcome and every metric
+STATE_COLUMNS = ["run_id", "code_version", "case_id", "replicate", "status", "t_end_s", *METRIC_COLUMNS]
 
 
 @dataclass(frozen=True)
@@ -28,7 +32,6 @@ class Inventory:
     stale_versions: tuple[str, ...]
     stale_files: tuple[Path, ...]  # the chunks that hold them
     foreign: int  # rows whose id is no run of the spec
-    duplicates: int  # rows of the study stored more than once
     statuses: Counter  # the study's rows (one per done id) by status
 
     @property
@@ -49,7 +52,7 @@ def take_inventory(stored: StoredRows, expected: set[str], version: str) -> Inve
         expected=set(expected), done=set(done), stale=len(stale),
         stale_versions=tuple(sorted({r.code_version or "unknown" for r in stale})),
         stale_files=tuple(dict.fromkeys(r.file for r in stale)), foreign=len(stored.rows) - len(of_spec),
-        duplicates=len(current) - len(done), statuses=Counter(done.values()))
+        statuses=Counter(done.values()))
 
 
 def study_rows(runs: pd.DataFrame, expected: set[str], version: str) -> pd.DataFrame:

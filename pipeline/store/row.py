@@ -21,8 +21,6 @@ if TYPE_CHECKING:
 AXES = ("xx", "yy", "zz")
 METRIC_COLUMNS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
                   "final_err_m", "osc_tilt_deg")
-# what a summary or a design's decisions read of a row: its identity, outcome and every metric
-STATE_COLUMNS = ["run_id", "code_version", "case_id", "replicate", "status", "t_end_s", *METRIC_COLUMNS]
 
 
 def parameter_values(params: RunParams | None) -> dict[str, Any]:

@@ -22,12 +22,12 @@ def test_one_and_two_jobs_give_identical_rows_in_threads_and_in_processes(tiny_s
     from pipeline.sim.kernel import fly
 
     assert fly.targetoptions["nogil"]  # else the two threads would take turns, not two cores
-    spec = tiny_spec(replicates=6)  # 24 runs: batches of 3 on two threads (or workers) at once
+    spec = tiny_spec(replicates=16)  # 64 runs: batches of 4 on two threads (or workers) at once
     run_study(spec, tmp_path / "one", jobs=1, **QUIET)
     run_study(spec, tmp_path / "threads", jobs=2, backend="threads", **QUIET)
     run_study(spec, tmp_path / "loky", jobs=2, backend="loky", **QUIET)
     one = sorted_rows(tmp_path / "one")
-    assert len(one) == 24 and set(one["status"]) == {"ok"}
+    assert len(one) == 64 and set(one["status"]) == {"ok"}
     pd.testing.assert_frame_equal(sorted_rows(tmp_path / "threads"), one)
     pd.testing.assert_frame_equal(sorted_rows(tmp_path / "loky"), one)
 

@@ -37,10 +37,11 @@ CHUNK_SECONDS = 10.0  # and at least one chunk this often, so a kill loses littl
 
 
 def batch_size(n_runs: int, run_seconds: float, jobs: int) -> int:
-    """Runs per task: about BATCH_SECONDS of compute, yet at least four tasks per worker, in whole
-    batches of W lanes (the kernel flies W runs side by side) unless the study is smaller."""
+    """Runs per task: about BATCH_SECONDS of compute, yet at least eight tasks per worker (a core
+    that the last task leaves idle waits little), in whole batches of W lanes (the kernel flies W
+    runs side by side) unless the study is smaller."""
     wanted = math.ceil(BATCH_SECONDS / max(run_seconds, 1e-6))
-    size = max(1, min(wanted, n_runs // (4 * jobs)))
+    size = max(1, min(wanted, n_runs // (8 * jobs)))
     return size if size < W else size // W * W
 
 

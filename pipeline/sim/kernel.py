@@ -31,7 +31,6 @@ from pipeline.sim.lanes import W
 from pipeline.sim.rotations import quaternion_to_rotation, rotation_to_euler
 from pipeline.sim.trajectories import REFERENCE_SIZE, circle_form, desired
 
-EMPTY_LANE = -1.0  # the status of a lane of the batch table that no run fills
 SENSOR_GROUPS = 4  # position, velocity, Euler angles, body rates (3 each)
 THRUST_GROUP = 4  # index of the thrusters in the noise level arrays
 
@@ -230,17 +229,16 @@ def lane_steps(perturb: bool):
     constant of each compiled loop, so the batches without noise pay nothing for it."""
 
     @njit(error_model="numpy")
-    def steps(A: np.ndarray, N: np.ndarray, first: int, count: int, dt: float) -> None:
+    def steps(A: np.ndarray, N: np.ndarray, first: int, count: int, n_lanes: int, dt: float) -> None:
         """``count`` dynamics steps of every lane (step ``first`` of the attitude period first),
         each followed by its metrics and divergence checks (MODEL.md, Outputs): a lane that has
-        stopped keeps its metrics. Branch-free over all W lanes (a fixed count: that loop
-        vectorises whole, with no remainder), the empty ones included."""
+        stopped keeps its metrics. Branch-free over the lanes, so that loop vectorises."""
         for j in range(first, first + count):
-            step(A, N, j * ln.NOISE * W, dt)
+            step(A, N, j * ln.NOISE * W, n_lanes, dt)
 
     @njit(inline="always", error_model="numpy")
-    def step(A: np.ndarray, N: np.ndarray, base: int, dt: float) -> None:
-        for l in range(W):
+    def step(A: np.ndarray, N: np.ndarray, base: int, n_lanes: int, dt: float) -> None:
+        for l in range(n_lanes):
             flying = A[ln.STATUS * W + l] == 0.0
             new = rk4_lane(A, l, dt)
             if perturb:
@@ -327,9 +325,6 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
     A = np.zeros(ln.ROWS * W)
     for l in range(n_lanes):
         start(A, l, b, timing.dt)
-    for l in range(n_lanes, W):  # no run: a body at rest, stopped from the start, never read
-        A[ln.QW * W + l] = 1.0
-        A[ln.STATUS * W + l] = EMPTY_LANE
     spa = timing.steps_per_attitude
     N = np.zeros(spa * ln.NOISE * W)  # this period's process-noise normals, step j at j * NOISE * W
     y, meas, ref = np.empty(STATE_SIZE), np.empty(12), np.empty(REFERENCE_SIZE)
@@ -370,9 +365,9 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
                         n_trace[l] += 1
             stop = min(end, next_trace)
             if perturbing:
-                advance_perturbed(A, N, k - k0, stop - k, timing.dt)
+                advance_perturbed(A, N, k - k0, stop - k, n_lanes, timing.dt)
             else:
-                advance(A, N, k - k0, stop - k, timing.dt)
+                advance(A, N, k - k0, stop - k, n_lanes, timing.dt)
             k = stop
     metrics = np.empty((n_lanes, len(METRIC_NAMES)))
     for l in range(n_lanes):

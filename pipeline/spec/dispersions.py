@@ -14,9 +14,13 @@ from __future__ import annotations
 import zlib
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import special
+
+if TYPE_CHECKING:
+    from scipy import stats
 
 DISTRIBUTIONS = {
     "uniform": ("low", "high"),
@@ -45,7 +49,7 @@ class Dispersion:
         return self.truncated.ppf(u)
 
     @cached_property
-    def truncated(self) -> "scipy.stats.rv_continuous":  # noqa: F821
+    def truncated(self) -> stats.rv_continuous:
         """The frozen ``scipy.stats.truncnorm`` of a truncated normal (made once: freezing costs
         more than a draw)."""
         from scipy import stats

@@ -54,13 +54,16 @@ def summary_section(a: Analysis) -> list[str]:
               " These runs are an adaptive design's levels or search points, not a random sample: the "
               "table gives their counts and values; the estimate is in the section below.")
     return ["## Outcomes per case", "",
-            f"A run fails when it does not end `ok` or breaks a requirement ({req}). Metric means are over "
-            "the runs that ended ok, with 95% Student-t intervals; probabilities carry exact "
+            f"A run fails when it does not end `ok` or breaks a requirement ({req}). Metric means (and "
+            "their 95% Student-t intervals) are over the runs that ended ok; percentiles, maxima and "
+            "95/95 bounds count every run, one that did not end ok as worse than any value (+inf). "
+            "Probabilities carry exact "
             f"Clopper-Pearson intervals. A zero-failure claim of 99.73% success at 90% confidence needs "
             f"{need} runs without a failure; {claims} of {len(s)} cases make it. A case with no random "
             "input (random = False: no dispersion, no noise) is one experiment: it is run once and its "
             "values carry no interval. The 95/95 upper bound is the order statistic that covers 95% of "
-            "runs with 95% confidence (Wilks; empty below 59 runs; `<metric>_tol_95_95` in summary.csv)."
+            "runs with 95% confidence (Wilks; empty below 59 runs, inf when it falls on a run that did not "
+            "end ok; `<metric>_tol_95_95` in summary.csv)."
             + sample, "", md(t), ""]
 
 

@@ -84,6 +84,24 @@ def test_summary_numbers_on_a_synthetic_store():
     assert a["runs_for_99.73_90"] == 852 and not a["claim_99.73_90"]
 
 
+def test_percentiles_and_tolerance_bounds_count_diverged_runs_as_worse_than_any_value():
+    # 100 runs: 89 ok with mse_x = 0..88, 11 diverged. The 95/95 bound is the 99th of 100
+    # (binom.cdf(98, 100, 0.95) >= 0.95 first at k = 99): a diverged run, so +inf; without the
+    # diverged runs it would be a finite number covering at most 89% of the case.
+    rows = [{"case_id": "a", "controller": "a", "replicate": r, "status": "ok" if r < 89 else "diverged",
+             "mse_x": float(r) if r < 89 else 1e6, "mse_y": 0.0, "mse_z": 0.0, "max_tilt_deg": 1.0,
+             "sat_frac": 0.0, "fuel_kg": 1.0} for r in range(100)]
+    a = summary(pd.DataFrame(rows), ["controller"], {}).iloc[0]
+    k = next(k for k in range(1, 101) if stats.binom.cdf(k - 1, 100, 0.95) >= 0.95)
+    assert k == 99 and a["mse_x_tol_95_95"] == math.inf
+    assert a["mse_x_p95"] == math.inf and a["mse_x_max"] == math.inf and a["mse_x_p99"] == math.inf
+    assert a["mse_x_median"] == pytest.approx(np.percentile(np.r_[np.arange(89.0), np.full(11, 1e9)], 50))
+    assert a["mse_x_mean"] == pytest.approx(44.0) and a["mse_x_std"] == pytest.approx(np.std(np.arange(89.0), ddof=1))
+    # all ok: the bound is that order statistic of the finite values
+    ok = pd.DataFrame(rows).assign(status="ok", mse_x=np.arange(100.0))
+    assert summary(ok, ["controller"], {}).iloc[0]["mse_x_tol_95_95"] == 98.0
+
+
 def test_paired_differences_on_known_pairs_in_any_row_order():
     rows = []
     for r in range(11):

@@ -52,21 +52,34 @@ def success_upper_bound(failures: int, n: int, confidence: float = CONFIDENCE) -
     return float(ci.high)
 
 
+def quantile_confidence(coverage: float, confidence: float):
+    """OpenTURNS' order-statistic bounds of a quantile (Wilks), where this version keeps them."""
+    try:
+        from openturns import QuantileConfidence
+    except ImportError:  # openturns < 1.28 has it among the experimental classes
+        from openturns.experimental import QuantileConfidence
+    return QuantileConfidence(coverage, confidence)
+
+
 def tolerance_bound(values: np.ndarray, coverage: float = 0.95, confidence: float = 0.95) -> float:
-    """One-sided upper tolerance bound by order statistic (Wilks): the smallest k-th of n values
-    such that P(X_(k) >= the coverage quantile) >= confidence, i.e. binom.cdf(k - 1, n, coverage)
-    >= confidence; NaN when even the largest value does not reach it (n < 59 for 95/95)."""
-    x = np.sort(np.asarray(values, dtype=float)[np.isfinite(values)])
+    """One-sided upper tolerance bound by order statistic (Wilks, OpenTURNS' QuantileConfidence):
+    the smallest order statistic that is above the ``coverage`` quantile with probability at least
+    ``confidence``. NaN values are left out; +inf values (runs worse than any value) count, so a
+    bound that falls on one is +inf. NaN when even the largest value does not suffice (n < 59 for
+    95/95)."""
+    x = np.asarray(values, dtype=float)
+    x = np.sort(x[~np.isnan(x)])
     n = len(x)
     if n == 0:
         return math.nan
-    k = int(stats.binom.ppf(confidence, n, coverage)) + 1  # smallest k with cdf(k - 1) >= confidence
-    return float(x[k - 1]) if k <= n else math.nan
+    k = quantile_confidence(coverage, confidence).computeUnilateralRank(n)  # 0-based; n when none
+    return float(x[k]) if k < n else math.nan
 
 
 def zero_failure_runs(reliability: float, confidence: float) -> int:
-    """Runs with no failure needed to claim ``reliability`` at ``confidence`` (success-run theorem)."""
-    return math.ceil(math.log(1.0 - confidence) / math.log(reliability))
+    """Runs with no failure needed to claim ``reliability`` at ``confidence`` (success-run theorem:
+    Wilks' sample size for the largest of n values)."""
+    return int(quantile_confidence(reliability, confidence).computeUnilateralMinimumSampleSize(0, True))
 
 
 def spearman_interval(x: np.ndarray, y: np.ndarray, confidence: float = CONFIDENCE

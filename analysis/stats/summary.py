@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -27,18 +28,33 @@ def fails_requirements(runs: pd.DataFrame, requirements: dict[str, float]) -> pd
     return failed
 
 
-def metric_stats(values: pd.Series) -> dict[str, float]:
-    """Mean with its 95% t interval, std, median, p95, p99, max, and the one-sided 95/95 upper
-    tolerance bound (order statistic; empty below 59 values) of one metric."""
+def metric_stats(values: pd.Series, ok: pd.Series) -> dict[str, float]:
+    """One metric's statistics over a case's runs (``ok``: the runs that ended ok). The mean, its
+    95% t interval and the std are of the ok runs; the median, p95, p99, max and the one-sided
+    95/95 upper tolerance bound (order statistic; empty below 59 runs) count every run, one that
+    did not end ok as +inf (worse than any value). A value that was not measured (NaN in an ok
+    run) is left out of both."""
     x = values.to_numpy(dtype=float)
-    x = x[np.isfinite(x)]
-    mean, lo, hi = mean_interval(x)
-    if len(x) == 0:
-        return dict(mean=mean, mean_lo=lo, mean_hi=hi, std=np.nan, median=np.nan, p95=np.nan,
-                    p99=np.nan, max=np.nan, tol_95_95=np.nan)
-    return dict(mean=mean, mean_lo=lo, mean_hi=hi, std=float(np.std(x, ddof=1)) if len(x) > 1 else np.nan,
-                median=float(np.median(x)), p95=float(np.percentile(x, 95)),
-                p99=float(np.percentile(x, 99)), max=float(np.max(x)), tol_95_95=tolerance_bound(x))
+    ok = ok.to_numpy(dtype=bool)
+    finite = x[ok & np.isfinite(x)]
+    every = np.concatenate([x[ok & ~np.isnan(x)], np.full(int((~ok).sum()), np.inf)])
+    mean, lo, hi = mean_interval(finite)
+    out = dict(mean=mean, mean_lo=lo, mean_hi=hi, std=float(np.std(finite, ddof=1)) if len(finite) > 1 else np.nan)
+    if len(every) == 0:
+        return out | dict(median=np.nan, p95=np.nan, p99=np.nan, max=np.nan, tol_95_95=np.nan)
+    return out | dict(median=order_percentile(every, 50), p95=order_percentile(every, 95),
+                      p99=order_percentile(every, 99), max=float(np.max(every)), tol_95_95=tolerance_bound(every))
+
+
+def order_percentile(x: np.ndarray, q: float) -> float:
+    """numpy's percentile (linear between the two nearest order statistics), +inf where one of
+    those two is +inf and the weight on it is not zero."""
+    x = np.sort(x)
+    h = (len(x) - 1) * q / 100.0
+    lo = math.floor(h)
+    if h == lo:
+        return float(x[lo])
+    return math.inf if math.isinf(x[lo + 1]) else float(np.percentile(x, q))
 
 
 def is_random(runs: pd.DataFrame) -> bool:
@@ -48,16 +64,16 @@ def is_random(runs: pd.DataFrame) -> bool:
 
 
 def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str, Any]:
-    """The summary of one case's runs. Metric statistics are over the runs that ended ok; a case
-    with no random input gets its one run's values and no intervals."""
+    """The summary of one case's runs (``metric_stats``: means over the ok runs, percentiles and
+    bounds over every run); a case with no random input gets its one run's values and no intervals."""
     n = len(runs)
     random = is_random(runs)
     counts = runs["status"].value_counts()
     row: dict[str, Any] = {"n": n, "random": random,
                            **{f"n_{s}": int(counts.get(s, 0)) for s in ("ok", "diverged", "error")}}
-    ok = runs[runs["status"] == "ok"]
+    ok = runs["status"] == "ok"
     for m in (m for m in METRICS if m in runs):  # a table from an older store may lack a metric
-        row.update({f"{m}_{k}": v for k, v in metric_stats(ok[m]).items()})
+        row.update({f"{m}_{k}": v for k, v in metric_stats(runs[m], ok).items()})
     n_div = row["n_diverged"]
     row["p_diverge"], row["p_diverge_lo"], row["p_diverge_hi"] = proportion_interval(n_div, n)
     n_fail = int(fails_requirements(runs, requirements).sum())

@@ -77,10 +77,10 @@ class ChunkWriter:
 
     def flush(self) -> None:
         """Write what is buffered as one chunk."""
-        if self.rows:
-            self.store.write_rows(table(self.rows))
-            self.written += len(self.rows)
-            self.rows = []
+        rows, self.rows = self.rows, []  # taken first: an interrupt during the write never writes them twice
+        if rows:
+            self.store.write_rows(table(rows))
+            self.written += len(rows)
         self.last = time.monotonic()
 
 

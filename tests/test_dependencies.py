@@ -18,7 +18,8 @@ FLOORS = {
     "joblib": ("1.4", 'Parallel(return_as="generator_unordered")',
                lambda: Parallel(n_jobs=1, return_as="generator_unordered") is not None),  # else ValueError
     "pandas": ("2.1", "DataFrame.map", lambda: hasattr(pd.DataFrame, "map")),
-    "openturns": ("1.23", "openturns.JointDistribution", lambda: hasattr(__import__("openturns"), "JointDistribution")),
+    "openturns": ("1.25", "QuantileConfidence", lambda: hasattr(__import__("openturns"), "QuantileConfidence")
+                  or hasattr(__import__("openturns.experimental").experimental, "QuantileConfidence")),
     "SALib": ("1.5", "SALib.sample.sobol", lambda: __import__("SALib.sample.sobol") is not None),
     "scipy": ("1.11", "stats.binomtest(...).proportion_ci", lambda: hasattr(stats.binomtest(1, 2), "proportion_ci")),
 }

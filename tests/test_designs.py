@@ -153,18 +153,23 @@ def test_stopping_judges_boundaries_on_the_first_replicates_only(write_spec):
     spec = load_spec(stopping_spec(write_spec, "batch = 50\nmax_replicates = 1000\n"
                                    "claim = { reliability = 0.99, confidence = 0.95 }"))
     case_id = cases(spec)[0].case_id
-    rows = synthetic(330).assign(case_id=case_id).sample(frac=1.0, random_state=1)
+    rows = synthetic(380).assign(case_id=case_id).sample(frac=1.0, random_state=1)
     s = case_states(spec, rows)[case_id]
-    # no failure: 99% shown at 95% once 0.99 <= 0.05^(1/n), n >= 299 -> the boundary 300
+    # no failure: one look would show 99% at 95% once 0.99^n <= 0.05 (n = 299); the sequential
+    # design spends ln(1 + k) / ln(1 + 20) of 0.05 by look k, so 0.99^n <= 0.05 ln 8 / ln 21 = 0.0342
+    # first at look 7 (n = 350; 0.99^300 = 0.049 is too much at look 6, which has 0.0294)
     assert success_lower_bound(0, 299, 0.95) >= 0.99 > success_lower_bound(0, 298, 0.95)
-    assert (s.closed, s.judged, s.why, s.claim) == (True, 300, "targets met", "shown")
+    assert 0.99 ** 300 > 0.05 * math.log(7) / math.log(21) and 0.99 ** 350 <= 0.05 * math.log(8) / math.log(21)
+    assert (s.closed, s.judged, s.why, s.claim) == (True, 350, "targets met", "shown")
     # a gap in the first replicates holds the judgement back, whatever else is stored
     gap = rows[rows["replicate"] != 120]
     s = case_states(spec, gap)[case_id]
     assert (s.closed, s.judged, s.next_limit) == (False, 100, 150)
-    # one failure in twenty: 99% refuted
+    # one failure in twenty: 99% refuted once P(that many failures | 1%) is within the spending
+    # (3 of 50 is not: binom.sf(2, 50, 0.01) = 0.014 > 0.05 ln 2 / ln 21; 5 of 100 is)
+    assert stats.binom.sf(2, 50, 0.01) > 0.05 * math.log(2) / math.log(21)
     s = case_states(spec, synthetic(400, fail_every=20).assign(case_id=case_id))[case_id]
-    assert (s.closed, s.claim) == (True, "refuted") and s.judged == 50
+    assert (s.closed, s.claim, s.failures) == (True, "refuted", 5) and s.judged == 100
 
 
 def test_a_stopping_study_is_the_same_at_any_jobs_and_closes_cases_apart(write_spec, tmp_path, capsys):

@@ -4,10 +4,12 @@ Every open case gets ``batch`` more replicates per round. At each batch
 boundary n, once replicates 0..n-1 of a case are all stored, its targets are
 judged on exactly those rows (never on which runs finished first): the 95%
 Clopper-Pearson half-width of P(fail), the 95% t half-width of each metric's
-mean, and a reliability claim shown or refuted at its confidence. A case
-closes at the first boundary where all hold, or at ``max_replicates``. The
-decision is a function of the stored rows alone, so ``--jobs``, order and
-interruptions give the same replicates.
+mean, and a reliability claim shown or refuted by the boundaries of its
+group-sequential design (``analysis/stats/sequential.py``), whose error over
+the whole sequence of looks is at most 1 - confidence. A case closes at the
+first boundary where all hold, or at ``max_replicates``. The decision is a
+function of the stored rows alone, so ``--jobs``, order and interruptions give
+the same replicates.
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ from dataclasses import dataclass, field
 
 import pandas as pd
 
-from analysis.stats.intervals import (mean_interval, proportion_interval, success_lower_bound,
-                                      success_upper_bound)
+from analysis.stats.intervals import mean_interval, proportion_interval
+from analysis.stats.sequential import claim_design, look_sizes
 from analysis.stats.summary import fails_requirements
 from pipeline.expand.runs import cases, expand
 from pipeline.spec.load import Spec
@@ -36,10 +38,12 @@ class CaseState:
     p_fail_halfwidth: float = math.nan
     mean_halfwidths: dict[str, float] = field(default_factory=dict)
     claim: str = ""  # "shown", "refuted" or "open"
+    failures: int = 0  # failed runs among the replicates judged
 
 
 def judge(rows: pd.DataFrame, spec: Spec) -> tuple[bool, float, dict[str, float], str]:
-    """Whether every target holds on these rows (one case's replicates 0..n-1), and the measures."""
+    """Whether every target holds on these rows (one case's replicates 0..n-1, n a look of the
+    design), and the measures."""
     st = spec.stopping
     n = len(rows)
     fails = int(fails_requirements(rows, spec.requirements).sum())
@@ -53,13 +57,16 @@ def judge(rows: pd.DataFrame, spec: Spec) -> tuple[bool, float, dict[str, float]
     met = all(halves[m] <= target for m, target in st.mean_halfwidth)
     if st.p_fail_halfwidth is not None:
         met &= p_half <= st.p_fail_halfwidth
-    claim = ""
-    if st.claim:
-        reliability, confidence = st.claim
-        claim = ("shown" if success_lower_bound(fails, n, confidence) >= reliability else
-                 "refuted" if success_upper_bound(fails, n, confidence) < reliability else "open")
-        met &= claim != "open"
+    claim = claim_verdict(st, n, fails) if st.claim else ""
+    met &= claim != "open"
     return met, p_half, halves, claim
+
+
+def claim_verdict(st, n: int, fails: int) -> str:
+    """"shown", "refuted" or "open": the claim's group-sequential boundaries at look n."""
+    design = claim_design(st.batch, st.max_replicates, *st.claim)
+    k = look_sizes(st.batch, st.max_replicates).index(n)
+    return "shown" if fails <= design.lower[k] else "refuted" if fails >= design.upper[k] else "open"
 
 
 def case_states(spec: Spec, rows: pd.DataFrame) -> dict[str, CaseState]:
@@ -77,10 +84,12 @@ def case_states(spec: Spec, rows: pd.DataFrame) -> dict[str, CaseState]:
         state = CaseState(case.case_id, 0, False, "", min(st.batch, st.max_replicates))
         while not state.closed and set(range(state.next_limit)) <= have:
             b = state.next_limit
-            met, p_half, halves, claim = judge(stored.loc[range(b)].reset_index(), spec)
+            judged_rows = stored.loc[range(b)].reset_index()
+            met, p_half, halves, claim = judge(judged_rows, spec)
             closed = met or b >= st.max_replicates
             state = CaseState(case.case_id, b, closed, "targets met" if met else "max_replicates" if closed else "",
-                              b if closed else min(b + st.batch, st.max_replicates), p_half, halves, claim)
+                              b if closed else min(b + st.batch, st.max_replicates), p_half, halves, claim,
+                              int(fails_requirements(judged_rows, spec.requirements).sum()))
         out[case.case_id] = state
     return out
 

@@ -1,0 +1,130 @@
+"""Sequential claims keep their word: the error over the whole sequence of looks, computed exactly.
+
+The verdicts come from the code under test (``claim_verdict``, looked at as a black box
+at every look and failure count); the error rates from an independent dynamic
+programme over failure counts written here with plain dicts and scipy's binomial pmf.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from analysis.stats.intervals import success_lower_bound, success_upper_bound
+from analysis.stats.sequential import claim_design, interval, look_sizes, operating, stopping_design
+from pipeline.expand.stopping import claim_verdict
+from pipeline.spec.designs import Stopping
+
+DESIGNS = [(50, 3000, 0.99, 0.95), (10, 300, 0.8, 0.95), (25, 500, 0.9, 0.9), (1, 200, 0.95, 0.95),
+           (100, 5000, 0.999, 0.95), (7, 100, 0.7, 0.99)]
+
+
+def verdicts(batch: int, top: int, reliability: float, confidence: float) -> list[tuple[int, np.ndarray]]:
+    """Per look: its run count and the code's verdict for every failure count 0..n."""
+    st = Stopping(batch, top, None, (), (reliability, confidence))
+    return [(n, np.array([claim_verdict(st, n, f) for f in range(n + 1)])) for n in look_sizes(batch, top)]
+
+
+def first_crossing(table: list[tuple[int, np.ndarray]], p: float) -> dict[str, float]:
+    """P(each verdict first reached) and the expected runs: the failure-count distribution carried
+    from look to look (numpy's convolution with scipy's binomial pmf), absorbed where the verdict
+    is not "open" (at the last look, everything)."""
+    dist, prev = np.array([1.0]), 0
+    out = {"shown": 0.0, "refuted": 0.0, "open": 0.0, "runs": 0.0}
+    for i, (n, verdict) in enumerate(table):
+        dist, prev = np.convolve(dist, stats.binom.pmf(np.arange(n - prev + 1), n - prev, p)), n
+        last = i == len(table) - 1
+        for v in ("shown", "refuted", "open"):
+            mass = dist[(verdict == v) if v != "open" or last else np.zeros(n + 1, bool)].sum()
+            out[v] += mass
+            out["runs"] += mass * n
+        dist = np.where(verdict == "open", dist, 0.0)
+    return out
+
+
+def naive(batch: int, top: int, reliability: float, confidence: float) -> list[tuple[int, np.ndarray]]:
+    """The rule this design replaced: one look's exact one-sided Clopper-Pearson bounds on success
+    (scipy's beta quantiles), re-tested at every look."""
+    out = []
+    for n in look_sizes(batch, top):
+        f = np.arange(n + 1)
+        with np.errstate(invalid="ignore"):
+            low = np.where(f < n, stats.beta.ppf(1 - confidence, n - f, f + 1), 0.0)
+            high = np.where(f > 0, stats.beta.ppf(confidence, n - f + 1, f), 1.0)
+        out.append((n, np.where(low >= reliability, "shown", np.where(high < reliability, "refuted", "open"))))
+    return out
+
+
+def test_the_naive_table_is_the_one_sided_exact_bound():
+    table = dict(naive(10, 50, 0.8, 0.95))
+    for n, f in ((10, 0), (20, 1), (50, 3), (50, 20)):
+        expect = ("shown" if success_lower_bound(f, n) >= 0.8 else
+                  "refuted" if success_upper_bound(f, n) < 0.8 else "open")
+        assert table[n][f] == expect
+
+
+@pytest.mark.parametrize("design", DESIGNS)
+def test_a_claim_errs_at_most_one_minus_its_confidence_over_every_look(design):
+    batch, top, reliability, confidence = design
+    table = verdicts(*design)
+    at_claim = first_crossing(table, 1.0 - reliability)
+    alpha = 1.0 - confidence
+    assert at_claim["shown"] <= alpha + 1e-12 and at_claim["refuted"] <= alpha + 1e-12
+    assert at_claim["shown"] > 0.6 * alpha  # the spending is used, not wasted
+    # the code's own figures (written to stopping.csv) are the same numbers
+    oc = operating(claim_design(*design), 1.0 - reliability)
+    assert (oc.p_lower, oc.p_upper, oc.expected_runs) == pytest.approx(
+        (at_claim["shown"], at_claim["refuted"], at_claim["runs"]), rel=1e-9, abs=1e-15)
+
+
+def test_the_rule_re_tested_at_every_look_erred_three_times_as_often():
+    # studies/reliability_claim.toml's settings: the issue's 0.18 for the naive rule
+    assert first_crossing(naive(50, 3000, 0.99, 0.95), 0.01)["shown"] == pytest.approx(0.18, abs=0.005)
+
+
+@pytest.mark.parametrize("design", [(50, 3000, 0.99, 0.95), (10, 300, 0.8, 0.95)])
+def test_a_vehicle_clearly_better_than_claimed_is_still_shown_with_about_the_runs_of_one_look(design):
+    # failure probability a fifth of the claimed one: shown almost always, with at most half as
+    # many runs again as the rule that re-tested one look's bound (which erred 18% of the time)
+    p = (1.0 - design[2]) / 5
+    new, old = first_crossing(verdicts(*design), p), first_crossing(naive(*design), p)
+    assert new["shown"] > 0.99 and new["runs"] <= 1.5 * old["runs"]
+
+
+def test_after_a_single_look_the_sequential_interval_is_clopper_pearson():
+    design = stopping_design((40,), [np.ones(41, bool)])
+    for f in (0, 1, 7, 40):
+        ci = stats.binomtest(f, 40).proportion_ci(0.95, method="exact")
+        assert interval(design, 0, f) == pytest.approx((ci.low, ci.high), abs=1e-9)
+        upper = stats.binomtest(f, 40, alternative="less").proportion_ci(0.95, method="exact").high
+        assert interval(design, 0, f, sided="upper")[1] == pytest.approx(upper, abs=1e-9)
+
+
+def test_the_sequential_interval_holds_p_fail_at_its_confidence_over_the_design():
+    # every outcome (stop look, failures) of a claim design, its exact probability at p, and
+    # whether its interval holds p: the coverage is at least 95% at every p of the grid
+    batch, top = 10, 100
+    design = claim_design(batch, top, 0.8, 0.95)
+    outcomes = []
+    for k, (n, a, b) in enumerate(zip(design.looks, design.lower, design.upper)):
+        stops = range(n + 1) if k == len(design.looks) - 1 else [*range(0, a + 1), *range(b, n + 1)]
+        outcomes += [(k, f, interval(design, k, f)) for f in stops]
+    for p in np.linspace(0.01, 0.6, 60):
+        table = [(n, ~((a < np.arange(n + 1)) & (np.arange(n + 1) < b)))
+                 for n, a, b in zip(design.looks, design.lower, design.upper)]
+        prob = outcome_probabilities(table, p)
+        covered = sum(prob[(k, f)] for k, f, (lo, hi) in outcomes if lo <= p <= hi)
+        assert math.fsum(prob.values()) == pytest.approx(1.0)
+        assert covered >= 0.95 - 1e-9, p
+
+
+def outcome_probabilities(table: list[tuple[int, np.ndarray]], p: float) -> dict[tuple[int, int], float]:
+    """P(stop at look k with f failures), carried as in first_crossing."""
+    dist, prev, out = np.array([1.0]), 0, {}
+    for k, (n, stop) in enumerate(table):
+        dist, prev = np.convolve(dist, stats.binom.pmf(np.arange(n - prev + 1), n - prev, p)), n
+        here = stop | (k == len(table) - 1)
+        out |= {(k, f): float(dist[f]) for f in np.nonzero(here)[0]}
+        dist = np.where(here, 0.0, dist)
+    return out

@@ -21,7 +21,7 @@ from analysis.stats.table1 import notes, table1
 from pipeline.expand.adaptive import progress, stored_rows
 from pipeline.expand.rare_event import in_failure_set
 from pipeline.expand.runs import cases as cases_of
-from pipeline.expand.stopping import case_states
+from pipeline.expand.stopping import case_states, design_figures, estimate
 from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.load import Spec, load_spec
 from pipeline.store.row import AXES
@@ -81,8 +81,11 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     cases = case_columns(doc)
     req = dict(doc.get("requirements", {}))
     summ = summary(runs, cases, req, doc.get("sweep"))
+    stops = stopping_table(spec, runs) if spec.stopping else pd.DataFrame()
     if spec.adaptive:
         summ = not_a_sample(summ)
+    elif spec.stopping:
+        summ = sequential_summary(summ, runs, stops)
     marg = margins_table(runs, req.get("gm_db_min", 6.0), req.get("pm_deg_min", 30.0), jobs)
     controllers = doc.get("sweep", {}).get("controller")
     pairs = in_sweep_order(pd.concat([paired(runs, cases, "controller", m, controllers)
@@ -104,7 +107,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         quintiles=by_quintile(runs, fail["parameter"].iloc[0], req) if not fail.empty else pd.DataFrame(),
         sensitivity=sobol_indices(runs, cases, design_columns(spec), spec.replicates, spec.seed)
         if spec.sensitivity else pd.DataFrame(),
-        stopping=stopping_table(spec, runs) if spec.stopping else pd.DataFrame(),
+        stopping=stops,
         **adaptive_tables(spec, runs), dispersed=dispersed,
         options=option_effects(runs, summ, cases) if not spec.adaptive else pd.DataFrame(),
         snr_limits=snr_limits(summ, cases) if not spec.adaptive else pd.DataFrame(),
@@ -146,14 +149,42 @@ def not_a_sample(summ: pd.DataFrame) -> pd.DataFrame:
 
 
 def stopping_table(spec: Spec, runs: pd.DataFrame) -> pd.DataFrame:
-    """Per case of a [stopping] study: replicates judged, closed or not and why, the measures."""
+    """Per case of a [stopping] study: replicates judged, closed or not and why, the measures,
+    P(fail) with its interval (exact for the sequential design where it can be), and the design's
+    exact error rates and expected runs at the claimed reliability."""
     labels = {c.case_id: c.values for c in cases_of(spec)}
+    figures = design_figures(spec.stopping)
     rows = []
     for case_id, s in case_states(spec, runs).items():
-        rows.append({**labels[case_id], "replicates": s.judged, "closed": s.closed, "why": s.why,
+        e = estimate(spec.stopping, s)
+        rows.append({**labels[case_id], "case_id": case_id, "replicates": s.judged, "closed": s.closed,
+                     "why": s.why, "failures": s.failures, "p_fail": e.p_fail, "p_fail_lo": e.lo,
+                     "p_fail_hi": e.hi, "success_lower_95": e.success_lower_95, "interval": e.how,
                      "p_fail_halfwidth": s.p_fail_halfwidth,
-                     **{f"{m}_mean_halfwidth": hw for m, hw in s.mean_halfwidths.items()}, "claim": s.claim})
+                     **{f"{m}_mean_halfwidth": hw for m, hw in s.mean_halfwidths.items()}, "claim": s.claim,
+                     **figures})
     return pd.DataFrame(rows)
+
+
+def sequential_summary(summ: pd.DataFrame, runs: pd.DataFrame, stopping: pd.DataFrame) -> pd.DataFrame:
+    """The summary of a [stopping] study: P(fail)'s interval and the success bound from the
+    sequential design (stopping.csv), the fixed-n zero-failure claim left empty (the data chose n),
+    and a note on the t intervals, which are fixed-n intervals on that sample."""
+    by_case = stopping.set_index("case_id")
+    case_of_row = runs.groupby(summ_keys(summ, runs), sort=False, dropna=False)["case_id"].first()
+    out = summ.copy()
+    for i, key in enumerate(summ[summ_keys(summ, runs)].itertuples(index=False, name=None)):
+        st = by_case.loc[case_of_row.loc[key if len(key) > 1 else key[0]]]
+        out.loc[i, ["p_fail_lo", "p_fail_hi", "success_lower_95"]] = \
+            [st["p_fail_lo"], st["p_fail_hi"], st["success_lower_95"]]
+        out.loc[i, "interval_note"] = (f"P(fail) interval {st['interval']}; metric t intervals are fixed-n "
+                                       "intervals on a sample whose size the data chose")
+    return out.assign(**{c: math.nan for c in out if c.startswith("claim_")})
+
+
+def summ_keys(summ: pd.DataFrame, runs: pd.DataFrame) -> list[str]:
+    """The columns that name a summary row's case."""
+    return [c for c in summ.columns[:list(summ.columns).index("n")] if c in runs]
 
 
 def design_columns(spec: Spec) -> list[str]:

@@ -197,6 +197,67 @@ def test_a_worst_case_search_of_an_interior_minimum_beats_random_search_of_its_b
     assert found < 0.9 * vertices and found <= np.median(searches) and found <= 1.005 * grid
 
 
+def test_a_worst_case_minimisation_never_returns_a_diverged_run(write_spec, tmp_path):
+    """The linear law over (Kp_xy, Kd_xy): the stiff, weakly damped corner diverges. Minimising
+    MSE x, a diverged run is never the best: the answer is the least MSE x of the runs that ended ok."""
+    spec = write_spec("""
+        [study]
+        name = "least"
+        seed = 4
+        [simulation]
+        duration_s = 20.0
+        dynamics_hz = 1000
+        [controller]
+        kind = "linear"
+        [dispersions]
+        kp_xy = { dist = "uniform", low = 0.1, high = 0.5 }
+        kd_xy = { dist = "uniform", low = 0.2, high = 1.2 }
+        [worst_case]
+        minimize = "mse_x"
+        budget = 30
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
+    w = pd.read_csv(tmp_path / "s" / "analysis" / "worst_case.csv").iloc[0]
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    corner = rows[(rows["kp_xy"] == 0.5) & (rows["kd_xy"] == 0.2)]
+    assert list(corner["status"]) == ["diverged"]  # the box holds a diverging corner, flown first
+    ok = rows[rows["status"] == "ok"]
+    assert w["status"] == "ok" and w["value"] == ok["mse_x"].min() < corner["mse_x"].iloc[0]
+    assert w["n_runs"] == len(rows) == rows["run_id"].nunique()
+
+
+def test_points_that_are_no_vehicle_are_stored_with_their_case_and_counted(write_spec, tmp_path):
+    """Per-axis inertia on [0.7, 1.3]: corners such as (0.7, 0.7, 1.3) break the triangle inequality.
+    They are error rows of their controller, with the values drawn, and no phantom case appears."""
+    spec = write_spec("""
+        [study]
+        name = "corners"
+        seed = 3
+        [simulation]
+        duration_s = 2.0
+        [sweep]
+        controller = ["linear", "geometric"]
+        [dispersions]
+        inertia_scale = { dist = "uniform", low = 0.7, high = 1.3, per_axis = true }
+        [worst_case]
+        maximize = "max_tilt_deg"
+        budget = 20
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    J = rows[["inertia_scale_xx", "inertia_scale_yy", "inertia_scale_zz"]].to_numpy() * [1500.0, 1500.0, 2250.0]
+    no_body = (2 * J.max(axis=1) > J.sum(axis=1))  # one moment above the sum of the other two
+    refused = rows[rows["status"] == "error"]
+    assert list(rows.index[no_body]) == list(refused.index) and len(refused) >= 4
+    assert refused["controller"].notna().all() and refused["error"].str.contains("impossible vehicle").all()
+    s = pd.read_csv(tmp_path / "s" / "analysis" / "summary.csv")
+    assert sorted(s["controller"]) == ["geometric", "linear"] and s["n"].sum() == len(rows)
+    w = pd.read_csv(tmp_path / "s" / "analysis" / "worst_case.csv").set_index("controller")
+    assert w["n_runs"].sort_index().to_dict() == rows.groupby("controller")["run_id"].nunique().to_dict()
+
+
 HEAD = '[study]\nname = "bad"\n[dispersions]\nmass_scale = { dist = "normal", mean = 1.0, std = 0.05 }\n'
 BAD = [
     (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\np0 = 1.5\n', "rare_event.p0", "(0, 0.5"),

@@ -224,6 +224,8 @@ BAD = [
      "sensitivity", "second design"),
     (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[sensitivity]\nn = 16\n', "study.sampler", "second design"),
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n', "dispersions", "impossible vehicle"),
+    (HEAD + NARROW + '[sensitivity]\nn = 16\n[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 0.6\n',
+     "correlation", "independent inputs"),
     (HEAD + 'replicates = 4\n' + DISPERSED + '[[correlation]]\nparams = ["mass_scale", "kp_z"]\nrho = 0.3\n',
      "correlation[0].params", "'kp_z' is not dispersed"),
     (HEAD + 'replicates = 4\n' + DISPERSED + '[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 1.0\n',

@@ -34,6 +34,17 @@ def proportion_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple
     return k / n, float(ci.low), float(ci.high)
 
 
+def clopper_pearson_halfwidths(n: int, confidence: float = CONFIDENCE) -> np.ndarray:
+    """The half-width of the exact (Clopper-Pearson) interval of a proportion for every count
+    0..n of n, from scipy's beta quantiles: what a sequential rule judges at each look."""
+    k = np.arange(n + 1)
+    tail = (1.0 - confidence) / 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lo = np.where(k > 0, stats.beta.ppf(tail, k, n - k + 1), 0.0)
+        hi = np.where(k < n, stats.beta.ppf(1.0 - tail, k + 1, n - k), 1.0)
+    return (hi - lo) / 2
+
+
 def success_lower_bound(failures: int, n: int, confidence: float = CONFIDENCE) -> float:
     """One-sided exact lower bound on the success probability after ``failures`` in ``n`` runs."""
     if n == 0:

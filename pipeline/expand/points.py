@@ -12,6 +12,7 @@ from pipeline.expand.runs import Case, digest
 from pipeline.sim.params import ParamError
 from pipeline.spec.dispersions import as_parameters
 from pipeline.spec.load import Spec
+from pipeline.store.row import refused_columns
 
 Evaluate = Callable[[list[Run]], list[dict]]  # runs -> their stored rows (status and metrics)
 
@@ -19,13 +20,14 @@ Evaluate = Callable[[list[Run]], list[dict]]  # runs -> their stored rows (statu
 def point_run(spec: Spec, case: Case, x: np.ndarray, k: int, level: int, seed: int) -> Run:
     """Evaluation k of a case at dispersion values x (the draw's columns), as a stored run; a point
     beyond the box the spec loader checked (a normal's far tail) is an error row, hence a failure."""
+    drawn = as_parameters(np.asarray(x, float), spec.dispersions)
     try:
-        params = case.params.replace(**as_parameters(np.asarray(x, float), spec.dispersions), seed=seed)
+        params = case.params.replace(**drawn, seed=seed)
     except ParamError as err:
         problem = f"impossible vehicle at the design's point: {err}"
         identity = {"case": case.case_id, "seed": seed, "x": [float(v) for v in x]}
         return Run(digest(identity, 16), case.case_id, case.values, k, None, problem, keep_trace=False,
-                   random=True, level=level)
+                   random=True, level=level, columns=refused_columns(case.params, drawn))
     return Run(digest(params.identity(), 16), case.case_id, case.values, k, params, "", keep_trace=False,
                random=True, level=level)
 

@@ -22,11 +22,13 @@ class Run:
     keep_trace: bool
     random: bool  # False: its case has no dispersion and no noise, so it is run once
     level: int | None = None  # the step of an adaptive design (a subset level, a search generation)
+    columns: dict[str, Any] | None = None  # with params None: the parameter columns of its row (its case's,
+    # and the values drawn where known), so that a refused run is stored with its case
 
     @property
     def snr_db(self) -> float:
         """The common SNR of sensors and thrusters, NaN when they differ."""
         p = self.params
-        if p is None:
-            return math.nan
-        return p.sensor_snr_db if p.sensor_snr_db == p.thruster_snr_db else math.nan
+        sensor, thruster = ((p.sensor_snr_db, p.thruster_snr_db) if p is not None else
+                            ((self.columns or {}).get("sensor_snr_db"), (self.columns or {}).get("thruster_snr_db")))
+        return sensor if sensor is not None and sensor == thruster else math.nan

@@ -16,11 +16,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
+import numpy as np
 import pandas as pd
 
-from analysis.stats.intervals import mean_interval, proportion_interval
-from analysis.stats.sequential import claim_design, look_sizes
+from analysis.stats.intervals import (clopper_pearson_halfwidths, mean_interval, proportion_interval,
+                                      success_lower_bound)
+from analysis.stats.sequential import Design, claim_design, interval, look_sizes, operating, stopping_design
+from pipeline.spec.designs import Stopping
 from analysis.stats.summary import fails_requirements
 from pipeline.expand.runs import cases, expand
 from pipeline.spec.load import Spec
@@ -47,8 +51,7 @@ def judge(rows: pd.DataFrame, spec: Spec) -> tuple[bool, float, dict[str, float]
     st = spec.stopping
     n = len(rows)
     fails = int(fails_requirements(rows, spec.requirements).sum())
-    _, lo, hi = proportion_interval(fails, n)
-    p_half = (hi - lo) / 2
+    p_half = float(clopper_pearson_halfwidths(n)[fails])
     ok = rows[rows["status"] == "ok"]
     halves = {}
     for metric, _ in st.mean_halfwidth:
@@ -62,11 +65,75 @@ def judge(rows: pd.DataFrame, spec: Spec) -> tuple[bool, float, dict[str, float]
     return met, p_half, halves, claim
 
 
-def claim_verdict(st, n: int, fails: int) -> str:
+def claim_verdict(st: Stopping, n: int, fails: int) -> str:
     """"shown", "refuted" or "open": the claim's group-sequential boundaries at look n."""
     design = claim_design(st.batch, st.max_replicates, *st.claim)
     k = look_sizes(st.batch, st.max_replicates).index(n)
     return "shown" if fails <= design.lower[k] else "refuted" if fails >= design.upper[k] else "open"
+
+
+@lru_cache(maxsize=16)
+def rule_design(st: Stopping) -> Design | None:
+    """Where the whole rule stops a case, as failure counts per look (the claim decided and the
+    P(fail) half-width met), or None when a mean half-width target also decides (the rule then
+    depends on the metrics' values, and no binomial computation covers it)."""
+    if st.mean_halfwidth:
+        return None
+    looks = look_sizes(st.batch, st.max_replicates)
+    stops = []
+    for k, n in enumerate(looks):
+        f = np.arange(n + 1)
+        stop = np.ones(n + 1, bool)
+        if st.claim:
+            d = claim_design(st.batch, st.max_replicates, *st.claim)
+            stop &= (f <= d.lower[k]) | (f >= d.upper[k])
+        if st.p_fail_halfwidth is not None:
+            stop &= clopper_pearson_halfwidths(n) <= st.p_fail_halfwidth
+        stops.append(stop)
+    return stopping_design(looks, stops)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """P(fail) of a closed case with its 95% interval, and how the interval was made."""
+
+    p_fail: float
+    lo: float
+    hi: float
+    success_lower_95: float  # one-sided 95% lower bound on success
+    how: str
+
+
+def estimate(st: Stopping, state: CaseState) -> Estimate:
+    """P(fail) and its interval: exact for the sequential design (stagewise ordering) when the
+    rule depends on failures alone and the case has stopped; else the fixed-n Clopper-Pearson
+    interval, which says that the data chose its n."""
+    n, f = state.judged, state.failures
+    design = rule_design(st)
+    if state.closed and design is not None and n in design.looks:
+        k = design.looks.index(n)
+        lo, hi = interval(design, k, f)
+        return Estimate(f / n, lo, hi, 1.0 - interval(design, k, f, sided="upper")[1],
+                        "exact for the sequential design (stagewise ordering)")
+    p, lo, hi = proportion_interval(f, n)
+    why = "the case is still open" if not state.closed else "a mean half-width target chose when to stop"
+    return Estimate(p, lo, hi, success_lower_bound(f, n),
+                    f"fixed-n Clopper-Pearson on a sample whose size the data chose ({why}): it may hold P(fail) "
+                    "less often than 95%")
+
+
+def design_figures(st: Stopping) -> dict[str, float]:
+    """The design's exact figures at a true reliability of exactly the claimed one: P(shown)
+    (``error_rate``), P(refuted) and the expected runs per case (when the rule depends on failures
+    alone)."""
+    out = {"error_rate": math.nan, "refute_error_rate": math.nan, "expected_runs": math.nan}
+    if st.claim:
+        oc = operating(claim_design(st.batch, st.max_replicates, *st.claim), 1.0 - st.claim[0])
+        out |= {"error_rate": oc.p_lower, "refute_error_rate": oc.p_upper}
+        design = rule_design(st)
+        if design is not None:
+            out["expected_runs"] = operating(design, 1.0 - st.claim[0]).expected_runs
+    return out
 
 
 def case_states(spec: Spec, rows: pd.DataFrame) -> dict[str, CaseState]:

@@ -1,7 +1,8 @@
 """``[worst_case]``: the box's vertices first when there are few enough (d <= 6), then
 ``scipy.optimize.differential_evolution`` with one batch per generation. The
 noise is held fixed (replicate 0's seed), so that the search explores the
-plant alone; a point that is no possible vehicle is an error row, never the worst."""
+plant alone; a point that is no possible vehicle is an error row with its case,
+never the extreme, and a diverged run is the worst outcome whichever the goal."""
 
 from __future__ import annotations
 
@@ -69,14 +70,22 @@ def worst(spec: Spec, case: Case, evaluate: Evaluate) -> WorstResult:
     scores = [objective(w, row) for _, row in evaluated]
     i = int(np.argmin(scores))
     run, row = evaluated[i]
-    return WorstResult(float(row[w.metric]), run, row, len(evaluated),
+    return WorstResult(float(row[w.metric]), run, row, len({r.run_id for r, _ in evaluated}),
                        [(r, float(rw[w.metric])) for r, rw in evaluated])
 
 
+NEVER = 1e18  # the objective of a run that can be no extreme: an impossible vehicle, an unmeasured metric
+DIVERGED = 1e9  # how far a diverged run lies beyond every run that ended ok
+
+
 def objective(w, row: dict) -> float:
-    """What the search minimises: the metric (negated to maximise); a run that diverged is worse
-    than any that ended ok, and an impossible vehicle (an error row) is never the worst."""
-    if row["status"] == "error":
-        return 1e18
-    value = (-1.0 if w.maximize else 1.0) * float(row[w.metric])
-    return value - (1e9 if row["status"] != "ok" else 0.0)
+    """What the search minimises: the metric (negated to maximise). A diverged run is the worst
+    outcome: beyond every ok run when maximising a badness metric, and never the best when
+    minimising; an impossible vehicle (an error row) or a metric not measured is never chosen."""
+    value = float(row[w.metric])
+    if row["status"] == "error" or (row["status"] == "ok" and not np.isfinite(value)):
+        return NEVER
+    value = value if np.isfinite(value) else 0.0  # a diverged run's metric covers the steps flown
+    if w.maximize:
+        return -value - (DIVERGED if row["status"] != "ok" else 0.0)
+    return value + (DIVERGED if row["status"] != "ok" else 0.0)

@@ -380,6 +380,12 @@ def load_spec(path: str | Path) -> Spec:
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
                 parse_requirements(path, doc), trace_hz, trace_reps, parse_sampler(path, doc["study"]),
                 parse_correlations(path, doc, parsed), stopping, sensitivity, rare, worst)
+    if spec.sensitivity and spec.correlations:
+        c = spec.correlations[0]
+        raise SpecError(path, "correlation", f"correlates {c.a} and {c.b}, but [sensitivity]'s Saltelli estimator "
+                                             "(SALib) needs independent inputs: it would give the indices of the "
+                                             "copula's independent factors under the parameters' names; drop the "
+                                             "[[correlation]] or the [sensitivity]")
     check_cases(path, spec)
     for table in ("sensitivity", "rare_event"):  # a worst-case search just skips impossible vehicles
         if getattr(spec, table):

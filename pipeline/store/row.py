@@ -41,12 +41,26 @@ def parameter_values(params: RunParams | None) -> dict[str, Any]:
     return out
 
 
+def refused_columns(case_params: RunParams, drawn: dict[str, Any]) -> dict[str, Any]:
+    """The parameter columns of a run whose drawn values make no valid vehicle: its case's, with
+    the values drawn (None where unknown) in the dispersed parameters' columns."""
+    out = parameter_values(case_params)
+    for name, value in drawn.items():
+        if name in VECTOR_FIELDS:
+            values = value if isinstance(value, tuple) else (value,) * 3
+            out.update({f"{name}_{a}": v for a, v in zip(AXES, values)})
+        else:
+            out[name] = value
+    return out
+
+
 def run_row(run: Run, result: RunResult | None, error: str, wall_s: float) -> dict[str, Any]:
     """The stored row of a run: its identity, parameters, outcome and metrics."""
     row: dict[str, Any] = {
         "run_id": run.run_id, "case_id": run.case_id, "replicate": run.replicate,
         "seed": run.params.seed if run.params else None, "snr_db": run.snr_db, "random": run.random, "level": run.level,
-        "code_version": CODE_VERSION, "wall_s": wall_s, **parameter_values(run.params),
+        "code_version": CODE_VERSION, "wall_s": wall_s,
+        **(parameter_values(run.params) if run.params is not None else run.columns or {}),
     }
     if result is None:
         row.update(status="error", error=error, cause="", t_end_s=math.nan,

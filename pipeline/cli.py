@@ -1,4 +1,5 @@
-"""The `pipeline` command line (STUDIES.md). Exit status: 0 done, 2 bad spec or usage, 1 anything else."""
+"""The `pipeline` command line (STUDIES.md). Exit status: 0 done, 2 bad spec or usage, 3 `verify --strict`
+found a requirement not verified, 1 anything else."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from typing import Any, Callable, Iterator, NoReturn
 
 from pipeline.errors import RUN_ERRORS, USAGE_ERRORS, SpecError
 from pipeline.execute.tasks import start_warmup
+
+NOT_VERIFIED = 3  # `verify --strict`: a requirement refuted or undecided
 
 
 def parser() -> argparse.ArgumentParser:
@@ -65,6 +68,28 @@ def parser() -> argparse.ArgumentParser:
                     help="largest relative change allowed on every metric (default 1e-4)")
     cs.add_argument("--jobs", type=positive, default=2, metavar="N", help="threads (default 2)")
 
+    cp = sub.add_parser("compare", help="what changed between two stores of the same question",
+                        description="Per case both stores hold and per metric: both means (of the runs that ended "
+                                    "ok) and the change CAND - BASE with its 95% interval; P(fail) in each and the "
+                                    "interval of their change. Paired by replicate when the frozen specs share seed "
+                                    "and dispersions. Writes compare.csv and compare.png.")
+    cp.add_argument("base", metavar="BASE", help="the baseline store")
+    cp.add_argument("cand", metavar="CAND", help="the candidate store")
+    cp.add_argument("--out", metavar="DIR", help="where compare.csv and compare.png go (default CAND/analysis)")
+
+    vf = sub.add_parser("verify", help="each requirement verified, refuted or undecided; --strict: exit 3 "
+                                       "unless all are verified",
+                        description="Judge every requirement of STORE's study per case at its confidence and write "
+                                    "STORE/analysis/verification.csv. Exit 0; with --strict, exit 3 when any "
+                                    "requirement is refuted or undecided (a CI gate).")
+    vf.add_argument("store", metavar="STORE")
+    vf.add_argument("--strict", action="store_true", help="exit 3 unless every requirement is verified")
+    vf.add_argument("--reliability", type=fraction, metavar="R", help="P(success) to verify (default: the "
+                    "spec's [verify] reliability, 0.99)")
+    vf.add_argument("--confidence", type=fraction, metavar="C", help="confidence of every verdict (default: "
+                    "the spec's [verify] confidence, 0.95)")
+    vf.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
+
     rp = sub.add_parser("replay", help="re-simulate one run, check it, keep its trace",
                         description="Fly RUN_ID of STORE again, check its metrics bit for bit against the "
                                     "stored row and write its trace to STORE/traces/.")
@@ -83,6 +108,17 @@ def positive(text: str) -> int:
         raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def fraction(text: str) -> float:
+    """A number strictly between 0 and 1 (for --reliability and --confidence)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1), got {text}")
     return value
 
 
@@ -149,6 +185,11 @@ def dispatch(args: argparse.Namespace) -> int:
         command("analyze", "analyze_store")(args.store, args.jobs)
     elif args.command == "report":
         command("report", "report_store")(args.store, args.jobs)
+    elif args.command == "compare":
+        command("compare", "compare_stores")(args.base, args.cand, args.out)
+    elif args.command == "verify":
+        result = command("verify", "verify_store")(args.store, args.reliability, args.confidence, args.jobs)
+        return NOT_VERIFIED if args.strict and not result.all_verified else 0
     elif args.command == "check-step":
         command("check_step", "check_step")(args.spec, args.sample, args.tolerance, args.jobs)
     else:

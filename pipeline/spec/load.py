@@ -11,7 +11,7 @@ import itertools
 import math
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +19,9 @@ from pipeline.errors import SpecError
 from pipeline.sim.codes import METRIC_NAMES
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, ParamError, RunParams, parameter_fields
 from pipeline.spec.designs import (CLAIM_KEYS, DESIGN_TABLES, Correlation, RareEvent, Sensitivity, Stopping,
-                                   WorstCase, check_box, check_one_design, columns, parse_correlations,
+                                   WorstCase, check_box, check_one_design, columns, fraction, parse_correlations,
                                    parse_rare_event, parse_sampler, parse_sensitivity, parse_stopping,
-                                   parse_worst_case)
+                                   parse_worst_case, table_of)
 from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 
 PARAMS = parameter_fields()
@@ -39,11 +39,19 @@ STUDY_KEYS = {"name", "description", "seed", "replicates", "sampler"}
 TRACE_KEYS = {"hz", "replicates"}
 PROVENANCE = "provenance"  # what a store records of the code (study.toml); ignored in a spec
 TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", "correlation", *DESIGN_TABLES,
-              PROVENANCE, *PARAM_TABLES]
+              "verify", PROVENANCE, *PARAM_TABLES]
 METRICS = [m for m in METRIC_NAMES if m != "status_code"]
 MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
 DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, "osc_tilt_deg_max": 3.0, **MARGIN_REQUIREMENTS}
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+@dataclass(frozen=True)
+class Verify:
+    """[verify]: the reliability `pipeline verify` checks and the confidence of its statements."""
+
+    reliability: float = 0.99
+    confidence: float = 0.95
 
 
 @dataclass(frozen=True)
@@ -67,6 +75,7 @@ class Spec:
     sensitivity: Sensitivity | None = None  # then replicates = n (d + 2), the Saltelli design's rows
     rare_event: RareEvent | None = None  # then replicates = its most runs per case
     worst_case: WorstCase | None = None  # then replicates = budget
+    verify: Verify = Verify()  # what `pipeline verify` checks (a [stopping] claim's own, when it has one)
 
     @property
     def adaptive(self) -> bool:
@@ -238,6 +247,20 @@ def parse_requirements(path: Path, doc: dict[str, Any]) -> dict[str, float]:
     return out
 
 
+def parse_verify(path: Path, doc: dict[str, Any], stopping: Stopping | None) -> Verify:
+    """[verify]: reliability and confidence, each in (0, 1). A [stopping] claim is judged by its
+    design at its own reliability and confidence: they are the default, and [verify] may not differ."""
+    table = table_of(path, doc, "verify", tuple(f.name for f in fields(Verify))) or {}
+    claim = dict(zip(CLAIM_KEYS, stopping.claim)) if stopping and stopping.claim else {}
+    values = {**asdict(Verify()), **claim}
+    for key, value in table.items():
+        values[key] = fraction(path, f"verify.{key}", value)
+        if key in claim and values[key] != claim[key]:
+            raise SpecError(path, f"verify.{key}", f"is {value!r}, but the [stopping] claim, which its design "
+                                                   f"judges, has {claim[key]!r}; give one value")
+    return Verify(**values)
+
+
 def parse_study(path: Path, doc: dict[str, Any]) -> tuple[str, str, int, int]:
     """[study]: name (a plain folder name), description, seed and replicates."""
     study = doc.get("study")
@@ -379,7 +402,8 @@ def load_spec(path: str | Path) -> Spec:
         replicates = worst.budget
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
                 parse_requirements(path, doc), trace_hz, trace_reps, parse_sampler(path, doc["study"]),
-                parse_correlations(path, doc, parsed), stopping, sensitivity, rare, worst)
+                parse_correlations(path, doc, parsed), stopping, sensitivity, rare, worst,
+                parse_verify(path, doc, stopping))
     check_cases(path, spec)
     for table in ("sensitivity", "rare_event"):  # a worst-case search just skips impossible vehicles
         if getattr(spec, table):
@@ -425,6 +449,7 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
         w = spec.worst_case
         doc["worst_case"] = {"maximize" if w.maximize else "minimize": w.metric, "budget": w.budget}
     doc["requirements"] = dict(spec.requirements)
+    doc["verify"] = asdict(spec.verify)
     doc["traces"] = {"hz": spec.trace_hz, "replicates": spec.trace_replicates}
     return doc
 

@@ -1,0 +1,135 @@
+"""Verdicts on one requirement of one case: verified, refuted or undecided, with the bound the
+verdict rests on and its confidence.
+
+A verdict states only what the runs have shown: "verified" when a one-sided bound at the
+confidence asked for meets the requirement, "refuted" when the opposite bound breaks it (or a
+run is a counterexample to a statement about every vehicle), "undecided" otherwise. A case with
+no random input is one experiment: its verdict is a fact (confidence 1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from analysis.stats.intervals import success_lower_bound, success_upper_bound, tolerance_bound
+
+VERIFIED, REFUTED, UNDECIDED = "verified", "refuted", "undecided"
+COVERAGE = 0.95  # the share of runs a <metric>_max / _min verdict is about (STUDIES.md: 95/95)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One requirement's verdict: the bound it rests on (``method`` says which), its confidence and
+    the number of runs behind it."""
+
+    verdict: str
+    bound: float
+    confidence: float
+    n: int
+    method: str
+    note: str = ""
+
+
+def reliability_verdict(failures: int, n: int, reliability: float, confidence: float, random: bool = True) -> Verdict:
+    """P(success) >= reliability by the exact one-sided Clopper-Pearson bounds: verified when the
+    lower bound reaches it, refuted when the upper bound falls below it."""
+    if not random:
+        ok = failures == 0
+        return Verdict(VERIFIED if ok else REFUTED, 1.0 - failures, 1.0, n, "the one run (no random input)")
+    lower = success_lower_bound(failures, n, confidence)
+    if lower >= reliability:
+        return Verdict(VERIFIED, lower, confidence, n, "P(success) >= bound (exact one-sided)")
+    upper = success_upper_bound(failures, n, confidence)
+    if upper < reliability:
+        return Verdict(REFUTED, upper, confidence, n, "P(success) <= bound (exact one-sided)")
+    return Verdict(UNDECIDED, lower, confidence, n, "P(success) >= bound (exact one-sided)",
+                   f"{failures} failures in {n} runs: neither bound decides")
+
+
+def quantile_lower_bound(values: np.ndarray, coverage: float, confidence: float) -> float:
+    """One-sided lower confidence bound of the ``coverage`` quantile by order statistic: the
+    largest X_(j) with P(X_(j) <= quantile) = P(Binomial(n, coverage) >= j) >= confidence; NaN
+    when even the smallest value does not suffice."""
+    x = np.sort(np.asarray(values, dtype=float))
+    j = np.arange(1, len(x) + 1)
+    holds = stats.binom.sf(j - 1, len(x), coverage) >= confidence
+    return float(x[j[holds].max() - 1]) if holds.any() else math.nan
+
+
+def metric_verdict(values: np.ndarray, limit: float, upper: bool, confidence: float, random: bool = True) -> Verdict:
+    """``<metric>_max`` (``upper``) or ``_min`` on every run of a case, a run that did not end ok
+    given as +inf (resp. -inf): verified when the 95%-coverage tolerance bound meets the limit,
+    refuted when the lower confidence bound of that quantile breaks it."""
+    sign = 1.0 if upper else -1.0
+    x = sign * np.asarray(values, dtype=float)
+    x = x[~np.isnan(x)]
+    side = "above" if upper else "below"
+    if not random:
+        if len(x) == 0:
+            return Verdict(UNDECIDED, math.nan, 1.0, 0, "the one run (no random input)", "the run did not measure it")
+        v = float(sign * x[0])
+        return Verdict(VERIFIED if sign * v <= sign * limit else REFUTED, v, 1.0, 1, "the one run (no random input)")
+    bound = tolerance_bound(x, COVERAGE, confidence)
+    if bound <= sign * limit:
+        return Verdict(VERIFIED, sign * bound, confidence, len(x), f"95% of runs {'below' if upper else 'above'} "
+                                                                  "bound (order statistic)")
+    low = quantile_lower_bound(x, COVERAGE, confidence)
+    if low > sign * limit:
+        return Verdict(REFUTED, sign * low, confidence, len(x), f"over 5% of runs {side} bound (order statistic)")
+    note = (f"{len(x)} runs are too few for a 95% tolerance bound at {confidence:g}" if math.isnan(bound) else
+            "the bound falls on a run that did not end ok" if math.isinf(bound) else "")
+    return Verdict(UNDECIDED, sign * bound, confidence, len(x), f"95% of runs {'below' if upper else 'above'} bound "
+                                                               "(order statistic)", note)
+
+
+def margin_verdict(worst: float, where: str, limit: float, n: int, confidence: float, plant_varies: bool) -> Verdict:
+    """A margin requirement (every loop of every vehicle at least ``limit``) by the worst run's
+    loop: refuted by a run below it; verified when no run is, and either the plant is the same in
+    every run or the worst of the n runs bounds 95% of vehicles at the confidence asked
+    (1 - 0.95^n, the confidence of a sample minimum as a tolerance bound)."""
+    if worst < limit:
+        return Verdict(REFUTED, worst, 1.0, n, f"the worst loop ({where})", "a run's loop misses it")
+    if not plant_varies:
+        return Verdict(VERIFIED, worst, 1.0, n, f"the worst loop ({where}); the plant is the same in every run")
+    reached = 1.0 - COVERAGE ** n
+    if reached >= confidence:
+        return Verdict(VERIFIED, worst, reached, n, f"the worst loop ({where}) bounds 95% of vehicles")
+    return Verdict(UNDECIDED, worst, reached, n, f"the worst loop ({where}) bounds 95% of vehicles",
+                   f"{n} runs give {reached:.3g} confidence, below {confidence:g}")
+
+
+def sequential_verdict(claim: str, n: int, confidence: float) -> Verdict:
+    """A [stopping] claim, as its design judged it over the whole sequence of looks (stopping.csv)."""
+    verdict = {"shown": VERIFIED, "refuted": REFUTED}.get(claim, UNDECIDED)
+    return Verdict(verdict, math.nan, confidence, n, "the [stopping] design's sequential verdict",
+                   "" if verdict != UNDECIDED else "the design has not closed the claim")
+
+
+def rare_event_verdict(ci_lo: float, ci_hi: float, reliability: float, confidence: float, n: int,
+                       level: float = 0.95) -> Verdict:
+    """P(fail) <= 1 - reliability by the [rare_event] estimate's interval (of level ``level``; each
+    end is a one-sided bound at least that sure): verified when its upper end is below, refuted
+    when its lower end is above."""
+    if confidence > level:
+        return Verdict(UNDECIDED, ci_hi, level, n, "P(fail) <= bound (the design's interval)",
+                       f"the design's interval is {level:g}, below the {confidence:g} asked")
+    if ci_hi <= 1.0 - reliability:
+        return Verdict(VERIFIED, ci_hi, level, n, "P(fail) <= bound (the design's interval)")
+    if ci_lo > 1.0 - reliability:
+        return Verdict(REFUTED, ci_lo, level, n, "P(fail) >= bound (the design's interval)")
+    return Verdict(UNDECIDED, ci_hi, level, n, "P(fail) <= bound (the design's interval)")
+
+
+def search_verdict(worst: float, limit: float, upper: bool, n: int) -> Verdict:
+    """A [worst_case] search's metric against its requirement: refuted by the worst run found (a
+    replayable counterexample); otherwise verified as far as the search reached (no probability)."""
+    if math.isnan(worst):
+        return Verdict(UNDECIDED, worst, math.nan, n, "the worst run the search found", "its run measured nothing")
+    if worst > limit if upper else worst < limit:
+        return Verdict(REFUTED, worst, 1.0, n, "the worst run the search found", "a replayable run breaks it")
+    return Verdict(VERIFIED, worst, math.nan, n, "the worst run the search found",
+                   "a search, not a proof: no run it made breaks it")

@@ -1,0 +1,201 @@
+"""verification.csv: per case and requirement of a store's study, verified, refuted or undecided,
+with the bound the verdict rests on and its confidence (analysis/stats/verdicts.py).
+
+- ``reliability``: P(success) by the exact one-sided bounds, a run succeeding when it ends ok and
+  meets every ``<metric>_max`` / ``_min``; a [stopping] claim by its design's sequential verdict.
+- ``<metric>_max`` / ``_min``: the 95%-coverage tolerance bound over every run, one that did not
+  end ok counted as worse than any value.
+- ``gm_db_min``, ``pm_deg_min``: the worst loop of any run (margins table; ``gm_low_db``, where the
+  table has it, must be at most minus the requirement).
+- Adaptive designs judge what they estimate: a [rare_event] case its reliability by its interval,
+  a [worst_case] case the requirement on its searched metric by the worst run found. Their other
+  requirements are not judged (their runs are no random sample) and are listed as such.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis.margins.table import margins_table
+from analysis.stats.summary import fails_requirements, in_sweep_order, is_random
+from analysis.stats.verdicts import (UNDECIDED, Verdict, margin_verdict, metric_verdict, rare_event_verdict,
+                                     reliability_verdict, search_verdict, sequential_verdict)
+from analysis.store import case_columns, load, study
+from pipeline.expand import adaptive, stopping
+from pipeline.errors import SpecError
+from pipeline.expand.runs import cases
+from pipeline.spec.load import MARGIN_REQUIREMENTS, Spec, load_spec
+
+COLUMNS = ["requirement", "verdict", "bound", "confidence", "n"]  # STUDIES.md's, after the case columns
+EXTRA = ["limit", "method", "note"]
+
+
+@dataclass(frozen=True)
+class Verification:
+    """A store's verdicts (verification.csv) and what was left unjudged, and why."""
+
+    name: str
+    version: str
+    case_cols: list[str]
+    reliability: float
+    confidence: float
+    table: pd.DataFrame
+    unjudged: list[str]
+
+    @property
+    def all_verified(self) -> bool:
+        """Every requirement of every case verified (what `--strict` gates on)."""
+        return bool((self.table["verdict"] == "verified").all())
+
+
+def metric_requirements(spec: Spec) -> dict[str, float]:
+    """The ``<metric>_max`` / ``_min`` requirements (the margins' are judged apart)."""
+    return {k: v for k, v in spec.requirements.items() if k not in MARGIN_REQUIREMENTS}
+
+
+def worse_first(runs: pd.DataFrame, metric: str, upper: bool) -> np.ndarray:
+    """A metric over every run, a run that did not end ok as the worst value (+inf for a maximum,
+    -inf for a minimum)."""
+    x = runs[metric].to_numpy(dtype=float).copy()
+    x[(runs["status"] != "ok").to_numpy()] = math.inf if upper else -math.inf
+    return x
+
+
+def loop_margins(margins: pd.DataFrame, requirement: str) -> pd.Series:
+    """Each loop's margin against a requirement: gm_db (or minus gm_low_db, where smaller) or
+    pm_deg; an unstable loop -inf, a stable loop without a crossover +inf."""
+    if requirement == "gm_db_min":
+        m = margins["gm_db"].astype(float)
+        if "gm_low_db" in margins:
+            m = np.fmin(m, -margins["gm_low_db"].astype(float))
+    else:
+        m = margins["pm_deg"].astype(float).fillna(math.inf)
+    return m.where(margins["stable"].astype(bool), -math.inf)
+
+
+def margin_rows(case_runs: pd.DataFrame, margins: pd.DataFrame, spec: Spec, confidence: float,
+                sample: bool) -> dict[str, Verdict]:
+    """The margin requirements of one case by its worst run's loop (refutation only, when the runs
+    are no random sample)."""
+    m = margins[margins["run_id"].isin(case_runs["run_id"])]
+    out = {}
+    for req in MARGIN_REQUIREMENTS:
+        limit = spec.requirements[req]
+        if m.empty:
+            out[req] = Verdict(UNDECIDED, math.nan, confidence, 0, "the worst loop", "no run has margins")
+            continue
+        values = loop_margins(m, req)
+        i = values.idxmin()
+        where = f"{m.at[i, 'loop']} of run {m.at[i, 'run_id']}"
+        n = int(m["run_id"].nunique())
+        v = margin_verdict(float(values[i]), where, limit, n, confidence, plant_varies=bool(spec.dispersions))
+        if not sample and v.verdict == "verified":
+            v = Verdict(UNDECIDED, v.bound, math.nan, n, v.method, "the runs are the design's, no random sample")
+        out[req] = v
+    return out
+
+
+def random_sample_rows(case_runs: pd.DataFrame, spec: Spec, reliability: float, confidence: float,
+                       state: stopping.CaseState | None) -> dict[str, Verdict]:
+    """Reliability and every metric requirement of one case of a random sample (crude, QMC or
+    sequential)."""
+    random = is_random(case_runs)
+    n = len(case_runs)
+    if state is not None and state.claim:
+        rel = sequential_verdict(state.claim, state.judged, confidence)
+    else:
+        fails = int(fails_requirements(case_runs, metric_requirements(spec)).sum())
+        rel = reliability_verdict(fails, n, reliability, confidence, random)
+    out = {"reliability": rel}
+    for req, limit in metric_requirements(spec).items():
+        metric, _, side = req.rpartition("_")
+        out[req] = metric_verdict(worse_first(case_runs, metric, side == "max"), limit, side == "max",
+                                  confidence, random)
+    return out
+
+
+def adaptive_rows(case_runs: pd.DataFrame, spec: Spec, result, reliability: float,
+                  confidence: float) -> dict[str, Verdict]:
+    """What a [rare_event] or [worst_case] case's design judges (``result`` None while it runs; a
+    search's worst is taken over its runs, one that did not end ok the worst of all)."""
+    n = len(case_runs)
+    if spec.rare_event:
+        if result is None:
+            return {"reliability": Verdict(UNDECIDED, math.nan, confidence, n, "the design's interval",
+                                           "the estimate is not finished (pipeline run)")}
+        v = rare_event_verdict(result.ci_lo, result.ci_hi, reliability, confidence, result.n_runs)
+        return {"reliability": Verdict(**{**asdict(v), "note": "; ".join(
+            filter(None, [v.note, f"failure: {spec.rare_event.describe()} or not ok", result.note]))})}
+    w = spec.worst_case
+    req = f"{w.metric}_{'max' if w.maximize else 'min'}"
+    if req not in spec.requirements:
+        return {}
+    if result is None:
+        return {req: Verdict(UNDECIDED, math.nan, math.nan, n, "the worst run the search found",
+                             "the search is not finished (pipeline run)")}
+    valid = case_runs[case_runs["status"] != "error"]  # an impossible vehicle is never the worst
+    values = worse_first(valid, w.metric, w.maximize)
+    i = int(np.nanargmax(values) if w.maximize else np.nanargmin(values))
+    v = search_verdict(float(values[i]), spec.requirements[req], w.maximize, result.n_runs)
+    return {req: Verdict(**{**asdict(v), "note": f"{v.note}; run {valid['run_id'].iloc[i]} (pipeline replay)"})}
+
+
+def unjudged(spec: Spec) -> list[str]:
+    """The requirements an adaptive design leaves unjudged, and why."""
+    if not spec.adaptive:
+        return []
+    judged = {"reliability"} if spec.rare_event else {
+        f"{spec.worst_case.metric}_{'max' if spec.worst_case.maximize else 'min'}"}
+    design = "[rare_event] estimate" if spec.rare_event else "[worst_case] search"
+    return [f"{req}: not judged; the {design} chose these runs, which are no random sample"
+            for req in spec.requirements if req not in judged]
+
+
+def verification(store: str | Path, reliability: float | None = None, confidence: float | None = None,
+                 runs: pd.DataFrame | None = None, margins: pd.DataFrame | None = None,
+                 jobs: int = 2) -> Verification:
+    """Every case's verdicts (``reliability`` and ``confidence`` default to the spec's [verify]);
+    the runs and margins are computed unless given (from ``analyze``)."""
+    spec = load_spec(Path(store) / "study.toml")
+    doc = study(store)
+    reliability = spec.verify.reliability if reliability is None else reliability
+    confidence = spec.verify.confidence if confidence is None else confidence
+    if spec.stopping and spec.stopping.claim and (reliability, confidence) != spec.stopping.claim:
+        raise SpecError(Path(store) / "study.toml", "stopping.claim",
+                        f"is {spec.stopping.claim[0]:g} at {spec.stopping.claim[1]:g}, which its sequential design "
+                        f"judges; it cannot be verified at {reliability:g} and {confidence:g}")
+    runs = load(store) if runs is None else runs
+    if runs.empty:
+        raise SpecError(store, None, "holds no runs of its study to verify (pipeline run first)")
+    if margins is None:
+        margins = margins_table(runs, jobs=jobs)
+    states = stopping.case_states(spec, runs) if spec.stopping else {}
+    results = adaptive.progress(spec, adaptive.stored_rows(runs)).results if spec.adaptive else {}
+    by_id = dict(tuple(runs.groupby("case_id", sort=False)))
+    cols = case_columns(doc)
+    rows = []
+    for case in cases(spec):
+        case_runs = by_id.get(case.case_id)
+        if case_runs is None:
+            continue
+        if spec.adaptive:
+            verdicts = adaptive_rows(case_runs, spec, results.get(case.case_id), reliability, confidence)
+        elif spec.sensitivity:
+            verdicts = {req: Verdict(UNDECIDED, math.nan, confidence, len(case_runs), "",
+                                     "Saltelli rows with the noise held fixed: no random sample")
+                        for req in ["reliability", *metric_requirements(spec)]}
+        else:
+            verdicts = random_sample_rows(case_runs, spec, reliability, confidence, states.get(case.case_id))
+        if not spec.adaptive:
+            verdicts |= margin_rows(case_runs, margins, spec, confidence, sample=not spec.sensitivity)
+        labels = case_runs.iloc[0][cols].to_dict()
+        limits = {**spec.requirements, "reliability": reliability}
+        rows += [{**labels, "requirement": req, **asdict(v), "limit": limits[req]} for req, v in verdicts.items()]
+    table = pd.DataFrame(rows).reindex(columns=cols + COLUMNS + EXTRA)
+    return Verification(spec.name, doc.get("provenance", {}).get("code_version", "unknown"), cols, reliability,
+                        confidence, in_sweep_order(table, doc.get("sweep")), unjudged(spec))

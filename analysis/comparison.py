@@ -208,6 +208,53 @@ def compare(base_root: str | Path, cand_root: str | Path) -> Comparison:
     return Comparison(base, cand, cols, paired, why, in_sweep_order(table, order))
 
 
+def with_interval(est: float, lo: float, hi: float) -> str:
+    """'est [lo, hi]', or the value alone where there is no interval."""
+    if math.isnan(lo) and math.isnan(hi):
+        return "" if math.isnan(est) else f"{est:.4g}"
+    return f"{est:.4g} [{lo:.4g}, {hi:.4g}]"
+
+
+def case_label(row: pd.Series, cols: list[str]) -> str:
+    """A case's values, e.g. 'controller=linear, snr_db=40.0'."""
+    return ", ".join(f"{c}={row[c]}" for c in cols) or "(single case)"
+
+
+def means_view(result: Comparison) -> pd.DataFrame:
+    """The table of metric changes as shown (screen, report): a row per case and metric both stores hold."""
+    t = result.table[result.table["present"] == "both"]
+    return pd.DataFrame({"case": [case_label(r, result.case_cols) for _, r in t.iterrows()], "metric": t["metric"],
+                         "base": t["base_mean"].map("{:.4g}".format), "cand": t["cand_mean"].map("{:.4g}".format),
+                         "cand - base [95%]": [with_interval(*v) for v in zip(t["diff"], t["diff_lo"], t["diff_hi"])],
+                         "pairs": t["n_pairs"].astype(int)})
+
+
+def failures_view(result: Comparison) -> pd.DataFrame:
+    """The table of P(fail) as shown (screen, report): a row per case, both stores or one."""
+    t = result.table.drop_duplicates(result.case_cols + ["present"]) if result.case_cols else result.table.head(1)
+    return pd.DataFrame({"case": [case_label(r, result.case_cols) for _, r in t.iterrows()], "in": t["present"],
+                         "P(fail) base": t["p_fail_base"].map("{:.3g}".format),
+                         "P(fail) cand": t["p_fail_cand"].map("{:.3g}".format),
+                         "cand - base [95%]": [with_interval(*v) for v in zip(t["p_fail_diff"], t["p_fail_diff_lo"],
+                                                                             t["p_fail_diff_hi"])],
+                         "McNemar p": t["mcnemar_p"].map(lambda p: "" if math.isnan(p) else f"{p:.3g}")})
+
+
+def notes(result: Comparison) -> list[str]:
+    """What was compared, at which code versions, and how."""
+    b, c = result.base, result.cand
+    lines = [f"base {b.root} ({b.name}, code version {b.version}); cand {c.root} ({c.name}, code version {c.version})",
+             result.why + "; matched on " + (", ".join(result.case_cols) or "the single case"),
+             "means are over the runs that ended ok" + (" (over the pairs in which both did)" if result.paired else "")
+             + "; P(fail) counts every run, failure as the base's [requirements] define it"]
+    if dict(b.spec.requirements) != dict(c.spec.requirements):
+        lines.append(f"note: the cand's [requirements] differ ({dict(c.spec.requirements)}); the base's are used")
+    only = result.table[result.table["present"] != "both"].drop_duplicates(result.case_cols + ["present"])
+    for _, row in only.iterrows():
+        lines.append(f"in {row['present'].replace(' only', '')} only: {case_label(row, result.case_cols)}")
+    return lines
+
+
 def describe(cols: list[str], cases: dict[tuple, pd.DataFrame]) -> str:
     """The cases of a store, as a short list of their values."""
     labels = [", ".join(f"{c}={v}" for c, v in zip(cols, k)) for k in list(cases)[:4]]

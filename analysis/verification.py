@@ -23,7 +23,7 @@ import pandas as pd
 
 from analysis.margins.table import margins_table
 from analysis.stats.summary import fails_requirements, in_sweep_order, is_random
-from analysis.stats.verdicts import (UNDECIDED, Verdict, margin_verdict, metric_verdict, rare_event_verdict,
+from analysis.stats.verdicts import (REFUTED, UNDECIDED, VERIFIED, Verdict, margin_verdict, metric_verdict, rare_event_verdict,
                                      reliability_verdict, search_verdict, sequential_verdict)
 from analysis.store import case_columns, load, study
 from pipeline.expand import adaptive, stopping
@@ -50,7 +50,13 @@ class Verification:
     @property
     def all_verified(self) -> bool:
         """Every requirement of every case verified (what `--strict` gates on)."""
-        return bool((self.table["verdict"] == "verified").all())
+        return bool((self.table["verdict"] == VERIFIED).all())
+
+    def headline(self) -> str:
+        """The study, its code version, what was asked and how many verdicts of each kind."""
+        counts = self.table["verdict"].value_counts()
+        return (f"{self.name} (code version {self.version}): reliability {self.reliability:g}, confidence "
+                f"{self.confidence:g}; " + ", ".join(f"{counts.get(v, 0)} {v}" for v in (VERIFIED, REFUTED, UNDECIDED)))
 
 
 def metric_requirements(spec: Spec) -> dict[str, float]:
@@ -199,3 +205,19 @@ def verification(store: str | Path, reliability: float | None = None, confidence
     table = pd.DataFrame(rows).reindex(columns=cols + COLUMNS + EXTRA)
     return Verification(spec.name, doc.get("provenance", {}).get("code_version", "unknown"), cols, reliability,
                         confidence, in_sweep_order(table, doc.get("sweep")), unjudged(spec))
+
+
+def number(v: float) -> str:
+    """A bound or confidence as printed: 4 significant digits, empty for none."""
+    return "" if math.isnan(v) else f"{v:.4g}"
+
+
+def verdicts_view(result: Verification) -> pd.DataFrame:
+    """The verdicts as shown (screen, report): a row per case and requirement."""
+    t = result.table
+    cases = [", ".join(f"{c}={v}" for c, v in zip(result.case_cols, row)) or "(single case)"
+             for row in t[result.case_cols].itertuples(index=False)]
+    shown = pd.DataFrame({"case": cases, "requirement": t["requirement"], "limit": t["limit"].map(number),
+                          "verdict": t["verdict"], "bound": t["bound"].map(number),
+                          "confidence": t["confidence"].map(number), "n": t["n"], "why": t["note"]})
+    return shown.fillna("")

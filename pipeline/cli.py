@@ -57,6 +57,9 @@ def parser() -> argparse.ArgumentParser:
         an = sub.add_parser(name, help=short, description=long)
         an.add_argument("store", metavar="STORE")
         an.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
+        if name == "report":
+            an.add_argument("--baseline", metavar="BASE", help="a baseline store: the report adds what changed "
+                                                               "against it (compare) and each requirement's verdict")
 
     cs = sub.add_parser("check-step", help="how far the metrics move at a coarser dynamics rate",
                         description="Fly K sampled runs of SPEC at its dynamics rate and at 1/2, 1/5 and 1/10 "
@@ -184,7 +187,7 @@ def dispatch(args: argparse.Namespace) -> int:
     elif args.command == "analyze":
         command("analyze", "analyze_store")(args.store, args.jobs)
     elif args.command == "report":
-        command("report", "report_store")(args.store, args.jobs)
+        command("report", "report_store")(args.store, args.jobs, baseline=args.baseline)
     elif args.command == "compare":
         command("compare", "compare_stores")(args.base, args.cand, args.out)
     elif args.command == "verify":

@@ -1,0 +1,194 @@
+"""`pipeline verify`: verdicts against scipy.stats on the same counts, diverged runs in tolerance
+bounds, the designs' own verdicts, the [verify] table and the --strict exit codes (a CI gate)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from analysis.store import load
+from analysis.stats.verdicts import metric_verdict, quantile_lower_bound, reliability_verdict
+from analysis.verification import verification
+from conftest import assert_refused
+from pipeline.cli import main
+from pipeline.commands.run import run_study
+from pipeline.expand import adaptive, stopping
+from pipeline.spec.load import load_spec
+
+QUIET = {"quiet": True, "say": lambda s: None}
+HEAD = """
+[study]
+name = "{name}"
+seed = 5
+replicates = 60
+[simulation]
+duration_s = 2.0
+[controller]
+kind = "linear"
+"""
+LENIENT = """
+[requirements]
+mse_z_max = 1.0
+max_tilt_deg_max = 30.0
+osc_tilt_deg_max = 20.0
+pm_deg_min = 20.0
+"""
+# 60 noisy runs of one plant, every requirement met: verified at 90% reliability, not at 99%
+PASSING = HEAD + "[noise]\nsnr_db = 40.0\n" + LENIENT + "[verify]\nreliability = 0.9\nconfidence = 0.95\n"
+# a divergence limit drawn below the tilt some runs reach: about a fifth of 80 diverge, 59 or more end ok
+DIVERGING = HEAD.replace("replicates = 60", "replicates = 80") + '[dispersions]\ntilt_limit_deg = { dist = "uniform", low = 19.5, high = 28.0 }\n' + LENIENT
+
+
+@pytest.fixture(scope="module")
+def stores(tmp_path_factory):
+    root = tmp_path_factory.mktemp("verify")
+    made = {}
+    for name, text in (("passing", PASSING), ("diverging", DIVERGING)):
+        (root / f"{name}.toml").write_text(text.replace("{name}", name))
+        run_study(root / f"{name}.toml", root / name, **QUIET)
+        made[name] = root / name
+    return made
+
+
+@pytest.mark.parametrize("failures, n", [(0, 30), (0, 300), (2, 300), (10, 60), (60, 60), (1, 5)])
+@pytest.mark.parametrize("reliability, confidence", [(0.9, 0.95), (0.99, 0.9), (0.5, 0.99)])
+def test_reliability_verdict_is_the_clopper_pearson_bound_of_scipy_beta(failures, n, reliability, confidence):
+    s = n - failures
+    lower = stats.beta.ppf(1 - confidence, s, n - s + 1) if s > 0 else 0.0
+    upper = stats.beta.ppf(confidence, s + 1, n - s) if s < n else 1.0
+    v = reliability_verdict(failures, n, reliability, confidence)
+    assert v.confidence == confidence and v.n == n
+    if lower >= reliability:
+        assert v.verdict == "verified" and v.bound == pytest.approx(lower, rel=1e-9, abs=1e-12)
+    elif upper < reliability:
+        assert v.verdict == "refuted" and v.bound == pytest.approx(upper, rel=1e-9, abs=1e-12)
+    else:
+        assert v.verdict == "undecided" and v.bound == pytest.approx(lower, rel=1e-9, abs=1e-12)
+
+
+def test_a_store_verdict_rests_on_its_own_counts(stores):
+    rows = pd.read_parquet(stores["diverging"] / "runs")
+    fails = int(((rows["status"] != "ok") | (rows["mse_z"] > 1.0) | (rows["max_tilt_deg"] > 30.0)
+                 | (rows["osc_tilt_deg"] > 20.0)).sum())
+    n = len(rows)
+    assert 0 < fails < n
+    for reliability in (0.3, 0.7, 0.95):
+        row = verification(stores["diverging"], reliability, 0.9, jobs=1).table.set_index("requirement").loc["reliability"]
+        s = n - fails
+        lower, upper = stats.beta.ppf(0.1, s, n - s + 1), stats.beta.ppf(0.9, s + 1, n - s)
+        expected = "verified" if lower >= reliability else "refuted" if upper < reliability else "undecided"
+        assert row["verdict"] == expected and row["n"] == n
+        assert row["bound"] == pytest.approx(upper if expected == "refuted" else lower, rel=1e-9)
+
+
+def test_diverged_runs_keep_a_tolerance_verdict_from_verified(stores):
+    rows = pd.read_parquet(stores["diverging"] / "runs")
+    ok = rows[rows["status"] == "ok"]
+    assert len(ok) >= 59 and 8 <= (rows["status"] == "diverged").sum() <= 21
+    table = verification(stores["diverging"], jobs=1).table.set_index("requirement")
+    limits = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, "osc_tilt_deg_max": 20.0}
+    for req, limit in limits.items():
+        metric = req.removesuffix("_max")
+        assert metric_verdict(ok[metric].to_numpy(), limit, True, 0.95).verdict == "verified"  # the ok runs alone
+        assert table.loc[req, "verdict"] in ("refuted", "undecided")
+        assert table.loc[req, "bound"] == math.inf  # the order statistic falls on a diverged run
+
+
+def test_quantile_lower_bound_is_the_largest_order_statistic_below_the_quantile_with_the_confidence():
+    x = np.arange(1.0, 101.0)
+    bound = quantile_lower_bound(x, 0.95, 0.95)
+    j = int(bound)  # x_(j) = j
+    assert stats.binom.sf(j - 1, 100, 0.95) >= 0.95 > stats.binom.sf(j, 100, 0.95)
+    assert math.isnan(quantile_lower_bound(x[:1], 0.95, 0.99))
+
+
+def test_strict_exits_0_when_all_are_verified_and_3_otherwise(stores, capsys):
+    store = str(stores["passing"])
+    assert main(["verify", store, "--strict", "--jobs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "reliability 0.9, confidence 0.95" in out and "0 refuted, 0 undecided" in out  # [verify], frozen
+    table = pd.read_csv(stores["passing"] / "analysis" / "verification.csv")
+    assert list(table.columns[:6]) == ["requirement", "verdict", "bound", "confidence", "n", "limit"]
+    assert set(table["requirement"]) == {"reliability", "mse_z_max", "max_tilt_deg_max", "osc_tilt_deg_max",
+                                         "gm_db_min", "pm_deg_min"} and (table["verdict"] == "verified").all()
+    assert main(["verify", store, "--strict", "--reliability", "0.99", "--jobs", "1"]) == 3
+    table = pd.read_csv(stores["passing"] / "analysis" / "verification.csv").set_index("requirement")
+    assert (table.loc["reliability", "verdict"], table.loc["reliability", "limit"]) == ("undecided", 0.99)
+    assert main(["verify", store, "--reliability", "0.99", "--jobs", "1"]) == 0  # a report, not a gate
+    assert main(["verify", str(stores["diverging"]), "--strict", "--jobs", "1"]) == 3
+
+
+def test_verify_table_freezes_into_study_toml(stores):
+    frozen = load_spec(stores["passing"] / "study.toml")
+    assert (frozen.verify.reliability, frozen.verify.confidence) == (0.9, 0.95)
+    assert "[verify]" in (stores["passing"] / "study.toml").read_text()
+
+
+@pytest.mark.parametrize("value", ["0.0", "1.0", "1.5", "-0.2", '"high"'])
+def test_a_verify_reliability_outside_0_1_is_refused_naming_the_key(tmp_path, monkeypatch, value):
+    monkeypatch.chdir(tmp_path)
+    assert_refused(tmp_path, HEAD.replace("{name}", "bad") + f"[verify]\nreliability = {value}\n",
+                   "verify.reliability", "(0, 1)")
+
+
+def test_bad_options_or_a_missing_store_exit_2_and_write_nothing(stores, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["verify", str(stores["passing"]), "--confidence", "1"])
+    assert exit_.value.code == 2 and "--confidence: must be in (0, 1)" in capsys.readouterr().err
+    assert main(["verify", str(tmp_path / "nowhere")]) == 2
+    assert "nowhere: is not a result store" in capsys.readouterr().err and not (tmp_path / "nowhere").exists()
+
+
+def test_a_stopping_claim_takes_its_designs_verdict(write_spec, tmp_path, capsys):
+    spec = write_spec(HEAD.replace("{name}", "claim").replace("replicates = 60\n", "") + "[noise]\nsnr_db = 40.0\n" + LENIENT
+                      + "[stopping]\nbatch = 20\nmax_replicates = 60\nclaim = { reliability = 0.9, confidence = 0.9 }\n")
+    run_study(spec, tmp_path / "s", **QUIET)
+    frozen = load_spec(tmp_path / "s" / "study.toml")
+    state = stopping.case_states(frozen, load(tmp_path / "s"))
+    claim = next(iter(state.values())).claim
+    row = verification(tmp_path / "s", jobs=1).table.set_index("requirement").loc["reliability"]
+    assert row["verdict"] == {"shown": "verified", "refuted": "refuted", "open": "undecided"}[claim]
+    assert (row["limit"], row["confidence"]) == (0.9, 0.9) and "sequential" in row["method"]
+    assert main(["verify", str(tmp_path / "s"), "--reliability", "0.95"]) == 2
+    assert "stopping.claim" in capsys.readouterr().err
+
+
+def test_a_rare_event_estimate_verifies_reliability_by_its_upper_bound(write_spec, tmp_path, capsys):
+    spec = write_spec("""
+        [study]
+        name = "rare"
+        seed = 3
+        [simulation]
+        duration_s = 60.0
+        dynamics_hz = 100
+        [trajectory]
+        kind = "hover"
+        [controller]
+        kind = "linear"
+        [dispersions]
+        mass_scale = { dist = "normal", mean = 1.0, std = 0.05 }
+        [rare_event]
+        method = "subset"
+        failure = "final_err_m > 0.5"
+        samples_per_level = 100
+        p0 = 0.1
+        max_levels = 4
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    frozen = load_spec(tmp_path / "s" / "study.toml")
+    result = next(iter(adaptive.progress(frozen, adaptive.stored_rows(load(tmp_path / "s"))).results.values()))
+    for reliability in (0.5, 1 - result.ci_hi / 2, 1 - (result.ci_lo + result.ci_hi) / 2):
+        assert main(["verify", str(tmp_path / "s"), "--reliability", f"{reliability}", "--jobs", "1"]) == 0
+        out = capsys.readouterr().out
+        table = pd.read_csv(tmp_path / "s" / "analysis" / "verification.csv")
+        assert list(table["requirement"]) == ["reliability"]  # the design judges what it estimates
+        row = table.iloc[0]
+        verdict = ("verified" if result.ci_hi <= 1 - reliability else
+                   "refuted" if result.ci_lo > 1 - reliability else "undecided")
+        assert row["verdict"] == verdict and row["confidence"] == 0.95
+        assert row["bound"] == pytest.approx(result.ci_lo if verdict == "refuted" else result.ci_hi)
+        assert "mse_z_max: not judged" in out

@@ -23,8 +23,8 @@ import pandas as pd
 
 from analysis.margins.table import margins_table
 from analysis.stats.summary import fails_requirements, in_sweep_order, is_random
-from analysis.stats.verdicts import (REFUTED, UNDECIDED, VERIFIED, Verdict, margin_verdict, metric_verdict, rare_event_verdict,
-                                     reliability_verdict, search_verdict, sequential_verdict)
+from analysis.stats.verdicts import (REFUTED, UNDECIDED, VERIFIED, Verdict, margin_verdict, metric_verdict,
+                                     rare_event_verdict, reliability_verdict, search_verdict, sequential_verdict)
 from analysis.store import case_columns, load, study
 from pipeline.expand import adaptive, stopping
 from pipeline.errors import SpecError
@@ -49,8 +49,8 @@ class Verification:
 
     @property
     def all_verified(self) -> bool:
-        """Every requirement of every case verified (what `--strict` gates on)."""
-        return bool((self.table["verdict"] == VERIFIED).all())
+        """Some requirement judged, and every one verified (what `--strict` gates on)."""
+        return not self.table.empty and bool((self.table["verdict"] == VERIFIED).all())
 
     def headline(self) -> str:
         """The study, its code version, what was asked and how many verdicts of each kind."""
@@ -93,15 +93,16 @@ def margin_rows(case_runs: pd.DataFrame, margins: pd.DataFrame, spec: Spec, conf
     for req in MARGIN_REQUIREMENTS:
         limit = spec.requirements[req]
         if m.empty:
-            out[req] = Verdict(UNDECIDED, math.nan, confidence, 0, "the worst loop", "no run has margins")
+            out[req] = Verdict(UNDECIDED, math.nan, confidence, 0, "the worst loop of any run", "no run has margins")
             continue
         values = loop_margins(m, req)
         i = values.idxmin()
-        where = f"{m.at[i, 'loop']} of run {m.at[i, 'run_id']}"
+        where = f"loop {m.at[i, 'loop']} of run {m.at[i, 'run_id']}"
         n = int(m["run_id"].nunique())
         v = margin_verdict(float(values[i]), where, limit, n, confidence, plant_varies=bool(spec.dispersions))
         if not sample and v.verdict == "verified":
-            v = Verdict(UNDECIDED, v.bound, math.nan, n, v.method, "the runs are the design's, no random sample")
+            v = Verdict(UNDECIDED, v.bound, math.nan, n, v.method,
+                        f"{v.note}; the runs are the design's, no random sample")
         out[req] = v
     return out
 

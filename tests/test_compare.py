@@ -94,7 +94,7 @@ def test_paired_changes_are_the_paired_t_interval_over_the_pairs_where_both_ran_
             t = stats.ttest_rel(ok_c.loc[both, metric], ok_b.loc[both, metric])
             ci = t.confidence_interval(0.95)
             assert row["n_pairs"] == len(both) and bool(row["paired"])
-            assert row["diff_lo"] == pytest.approx(ci.low, rel=1e-9) and row["diff_hi"] == pytest.approx(ci.high, rel=1e-9)
+            assert (row["diff_lo"], row["diff_hi"]) == pytest.approx((ci.low, ci.high), rel=1e-9)
             assert row["diff"] == pytest.approx(row["cand_mean"] - row["base_mean"], rel=1e-12)
             assert row["base_mean"] == pytest.approx(ok_b.loc[both, metric].mean(), rel=1e-12)
     z = result.table[(result.table["controller"] == "linear") & (result.table["metric"] == "mse_z")].iloc[0]

@@ -11,7 +11,7 @@ import pytest
 from scipy import stats
 
 from analysis.store import load
-from analysis.stats.verdicts import metric_verdict, quantile_lower_bound, reliability_verdict
+from analysis.stats.verdicts import metric_verdict, quantile_lower_bound, reliability_verdict, search_verdict
 from analysis.verification import verification
 from conftest import assert_refused
 from pipeline.cli import main
@@ -40,7 +40,8 @@ pm_deg_min = 20.0
 # 60 noisy runs of one plant, every requirement met: verified at 90% reliability, not at 99%
 PASSING = HEAD + "[noise]\nsnr_db = 40.0\n" + LENIENT + "[verify]\nreliability = 0.9\nconfidence = 0.95\n"
 # a divergence limit drawn below the tilt some runs reach: about a fifth of 80 diverge, 59 or more end ok
-DIVERGING = HEAD.replace("replicates = 60", "replicates = 80") + '[dispersions]\ntilt_limit_deg = { dist = "uniform", low = 19.5, high = 28.0 }\n' + LENIENT
+DIVERGING = (HEAD.replace("replicates = 60", "replicates = 80") + LENIENT
+             + '[dispersions]\ntilt_limit_deg = { dist = "uniform", low = 19.5, high = 28.0 }\n')
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +78,8 @@ def test_a_store_verdict_rests_on_its_own_counts(stores):
     n = len(rows)
     assert 0 < fails < n
     for reliability in (0.3, 0.7, 0.95):
-        row = verification(stores["diverging"], reliability, 0.9, jobs=1).table.set_index("requirement").loc["reliability"]
+        table = verification(stores["diverging"], reliability, 0.9, jobs=1).table
+        row = table.set_index("requirement").loc["reliability"]
         s = n - fails
         lower, upper = stats.beta.ppf(0.1, s, n - s + 1), stats.beta.ppf(0.9, s + 1, n - s)
         expected = "verified" if lower >= reliability else "refuted" if upper < reliability else "undecided"
@@ -144,8 +146,10 @@ def test_bad_options_or_a_missing_store_exit_2_and_write_nothing(stores, tmp_pat
 
 
 def test_a_stopping_claim_takes_its_designs_verdict(write_spec, tmp_path, capsys):
-    spec = write_spec(HEAD.replace("{name}", "claim").replace("replicates = 60\n", "") + "[noise]\nsnr_db = 40.0\n" + LENIENT
-                      + "[stopping]\nbatch = 20\nmax_replicates = 60\nclaim = { reliability = 0.9, confidence = 0.9 }\n")
+    head = HEAD.replace("{name}", "claim").replace("replicates = 60\n", "")
+    spec = write_spec(head + "[noise]\nsnr_db = 40.0\n" + LENIENT
+                      + "[stopping]\nbatch = 20\nmax_replicates = 60\n"
+                      + "claim = { reliability = 0.9, confidence = 0.9 }\n")
     run_study(spec, tmp_path / "s", **QUIET)
     frozen = load_spec(tmp_path / "s" / "study.toml")
     state = stopping.case_states(frozen, load(tmp_path / "s"))
@@ -192,3 +196,37 @@ def test_a_rare_event_estimate_verifies_reliability_by_its_upper_bound(write_spe
         assert row["verdict"] == verdict and row["confidence"] == 0.95
         assert row["bound"] == pytest.approx(result.ci_lo if verdict == "refuted" else result.ci_hi)
         assert "mse_z_max: not judged" in out
+
+
+def test_a_worst_case_search_is_refuted_by_the_worst_run_it_found(write_spec, tmp_path, capsys):
+    """Hovering with a mass error s, the height settles g |s - 1| / kp_z away: the box's corners
+    (s = 1 +- 3 sigma) leave 0.87 m, beyond the 0.5 m required."""
+    spec = write_spec("""
+        [study]
+        name = "worst"
+        seed = 3
+        [simulation]
+        duration_s = 60.0
+        dynamics_hz = 100
+        [trajectory]
+        kind = "hover"
+        [controller]
+        kind = "linear"
+        [dispersions]
+        mass_scale = { dist = "normal", mean = 1.0, std = 0.05 }
+        [requirements]
+        final_err_m_max = 0.5
+        [worst_case]
+        maximize = "final_err_m"
+        budget = 12
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    assert main(["verify", str(tmp_path / "s"), "--strict", "--jobs", "1"]) == 3
+    out = capsys.readouterr().out
+    row = pd.read_csv(tmp_path / "s" / "analysis" / "verification.csv").iloc[0]
+    rows = load(tmp_path / "s")
+    worst = rows.loc[rows["final_err_m"].idxmax()]
+    assert (row["requirement"], row["verdict"], row["bound"]) == ("final_err_m_max", "refuted", worst["final_err_m"])
+    assert worst["run_id"] in row["note"] and "mse_z_max: not judged" in out
+    within = search_verdict(0.3, 0.5, True, 12)
+    assert within.verdict == "verified" and math.isnan(within.confidence)  # a search, no probability

@@ -88,18 +88,20 @@ def metric_verdict(values: np.ndarray, limit: float, upper: bool, confidence: fl
 
 def margin_verdict(worst: float, where: str, limit: float, n: int, confidence: float, plant_varies: bool) -> Verdict:
     """A margin requirement (every loop of every vehicle at least ``limit``) by the worst run's
-    loop: refuted by a run below it; verified when no run is, and either the plant is the same in
-    every run or the worst of the n runs bounds 95% of vehicles at the confidence asked
-    (1 - 0.95^n, the confidence of a sample minimum as a tolerance bound)."""
+    loop (``where``: which loop of which run): refuted by a run below it; verified when no run is,
+    and either the plant is the same in every run or the worst of the n runs bounds 95% of
+    vehicles at the confidence asked (1 - 0.95^n, the confidence of a sample minimum as a
+    tolerance bound)."""
+    method = "the worst loop of any run"
     if worst < limit:
-        return Verdict(REFUTED, worst, 1.0, n, f"the worst loop ({where})", "a run's loop misses it")
+        return Verdict(REFUTED, worst, 1.0, n, method, f"{where} misses it")
     if not plant_varies:
-        return Verdict(VERIFIED, worst, 1.0, n, f"the worst loop ({where}); the plant is the same in every run")
+        return Verdict(VERIFIED, worst, 1.0, n, method, f"{where}; the plant is the same in every run")
     reached = 1.0 - COVERAGE ** n
     if reached >= confidence:
-        return Verdict(VERIFIED, worst, reached, n, f"the worst loop ({where}) bounds 95% of vehicles")
-    return Verdict(UNDECIDED, worst, reached, n, f"the worst loop ({where}) bounds 95% of vehicles",
-                   f"{n} runs give {reached:.3g} confidence, below {confidence:g}")
+        return Verdict(VERIFIED, worst, reached, n, method + ", bounding 95% of vehicles", where)
+    return Verdict(UNDECIDED, worst, reached, n, method + ", bounding 95% of vehicles",
+                   f"{where}; {n} runs give {reached:.3g} confidence, below {confidence:g}")
 
 
 def sequential_verdict(claim: str, n: int, confidence: float) -> Verdict:

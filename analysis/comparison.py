@@ -21,7 +21,6 @@ import pandas as pd
 
 from analysis.stats.differences import (mcnemar_exact, mean_change_from, newcombe_paired, newcombe_unpaired,
                                         paired_mean_change, proportion_change_from, welch_mean_change)
-from analysis.stats.intervals import mean_interval
 from analysis.stats.summary import METRICS, fails_requirements, in_sweep_order, is_random
 from analysis.store import case_columns, load, study
 from pipeline.errors import SpecError
@@ -116,6 +115,11 @@ def ok_values(runs: pd.DataFrame, metric: str) -> pd.Series:
     return ok.set_index("replicate")[metric].astype(float)
 
 
+def mean_of(values: pd.Series) -> float:
+    """The mean, NaN for no value."""
+    return float(values.mean()) if len(values) else math.nan
+
+
 def metric_change(base: pd.DataFrame, cand: pd.DataFrame, metric: str, paired: bool) -> dict[str, Any]:
     """Both means and the change of one metric in one case (means over ok runs; paired: over the
     pairs where both ended ok)."""
@@ -130,7 +134,7 @@ def metric_change(base: pd.DataFrame, cand: pd.DataFrame, metric: str, paired: b
         est, pairs = paired_mean_change(b.to_numpy(), c.to_numpy()), len(common)
     else:
         est, pairs = welch_mean_change(b.to_numpy(), c.to_numpy()), 0
-    return {"metric": metric, "base_mean": mean_interval(b.to_numpy())[0], "cand_mean": mean_interval(c.to_numpy())[0],
+    return {"metric": metric, "base_mean": mean_of(b), "cand_mean": mean_of(c),
             "diff": est[0], "diff_lo": est[1], "diff_hi": est[2], "n_pairs": pairs, "n_base": len(b), "n_cand": len(c)}
 
 
@@ -175,7 +179,7 @@ def failure_change(base: pd.DataFrame, cand: pd.DataFrame, requirements: dict[st
 def one_side(runs: pd.DataFrame, requirements: dict[str, float], metrics: list[str], side: str) -> list[dict]:
     """The rows of a case only one store holds: that store's means and P(fail), no change."""
     fails = fails_requirements(runs, requirements)
-    return [{"metric": m, f"{side}_mean": mean_interval(ok_values(runs, m).to_numpy())[0],
+    return [{"metric": m, f"{side}_mean": mean_of(ok_values(runs, m)),
              f"n_{side}": len(ok_values(runs, m)), f"p_fail_{side}": float(fails.mean()), f"runs_{side}": len(runs),
              "present": f"{side} only"} for m in metrics]
 

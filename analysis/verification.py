@@ -193,7 +193,7 @@ def verification(store: str | Path, reliability: float | None = None, confidence
         if spec.adaptive:
             verdicts = adaptive_rows(case_runs, spec, results.get(case.case_id), reliability, confidence)
         elif spec.sensitivity:
-            verdicts = {req: Verdict(UNDECIDED, math.nan, confidence, len(case_runs), "",
+            verdicts = {req: Verdict(UNDECIDED, math.nan, confidence, len(case_runs), "the [sensitivity] design",
                                      "Saltelli rows with the noise held fixed: no random sample")
                         for req in ["reliability", *metric_requirements(spec)]}
         else:

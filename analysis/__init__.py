@@ -2,7 +2,9 @@
 
 For notebooks: ``analysis.load(store)`` gives the runs as a DataFrame, and the
 tables are functions over DataFrames (``analysis.summary``, ``analysis.paired``,
-``analysis.margins_table``); ``analysis.analyze(store)`` computes them all.
+``analysis.margins_table``); ``analysis.analyze(store)`` computes them all;
+``analysis.compare(base, cand)`` and ``analysis.verification(store)`` give the
+tables of `pipeline compare` and `pipeline verify`.
 They are imported when first asked for, so that the pipeline can use
 ``analysis.stats`` alone.
 """
@@ -10,7 +12,8 @@ They are imported when first asked for, so that the pipeline can use
 from importlib import import_module
 
 API = {"analyze": "analysis.tables", "load": "analysis.store", "margins_table": "analysis.margins.table",
-       "paired": "analysis.stats.paired", "summary": "analysis.stats.summary"}
+       "paired": "analysis.stats.paired", "summary": "analysis.stats.summary", "compare": "analysis.comparison",
+       "verification": "analysis.verification"}
 __all__ = list(API)
 
 

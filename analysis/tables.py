@@ -12,7 +12,7 @@ from analysis.store import case_columns, dispersed_columns, load, study
 from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
 from analysis.stats.drivers import drivers
-from analysis.stats.failure_drivers import by_quintile, failure_drivers
+from analysis.stats.failure_drivers import COLUMNS as DRIVER_COLUMNS, by_quintile, failure_drivers
 from analysis.stats.options import option_effects, paper_cases, snr_limits
 from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired
@@ -82,7 +82,8 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     req = dict(doc.get("requirements", {}))
     summ = summary(runs, cases, req, doc.get("sweep"))
     stops = stopping_table(spec, runs) if spec.stopping else pd.DataFrame()
-    if spec.adaptive:
+    sample = not (spec.adaptive or spec.sensitivity)  # their points are chosen, not drawn
+    if not sample:
         summ = not_a_sample(summ)
     elif spec.stopping:
         summ = sequential_summary(summ, runs, stops)
@@ -95,7 +96,8 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     dispersed = dispersed_columns(doc, runs)
     varied = dispersed + [c for c in cases if c in NUMERIC_SWEEPS]
     grid = {"kp_xy", "kd_xy"} <= set(cases)
-    fail = failure_drivers(runs, cases, dispersed, req)
+    fail = failure_drivers(runs, cases, dispersed, req, correlated_columns(spec)) if sample \
+        else pd.DataFrame(columns=[*cases, *DRIVER_COLUMNS])
     return Analysis(
         name=doc["study"]["name"], case_cols=cases, requirements=req, runs=runs, summary=summ,
         margins=marg, paired=pairs, table1=t1, table1_notes=notes(t1) if not t1.empty else [],
@@ -140,12 +142,27 @@ def adaptive_tables(spec: Spec, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
 
 
 def not_a_sample(summ: pd.DataFrame) -> pd.DataFrame:
-    """The summary of an adaptive design's runs: its counts and values, without the estimates that
-    would take its levels or search points for a random sample (rare_event.csv or worst_case.csv
-    has the estimate)."""
-    estimates = [c for c in summ if c.endswith(("_lo", "_hi", "_tol_95_95", "_mean", "_std"))
+    """The summary of a design's chosen points (levels, searches, Saltelli rows): their counts and
+    extremes, without the estimates that would take them for a random sample (rare_event.csv,
+    worst_case.csv or sensitivity.csv has the design's own), marked random = false."""
+    estimates = [c for c in summ if c.endswith(("_lo", "_hi", "_tol_95_95", "_mean", "_std", "_median", "_p95",
+                                                "_p99"))
                  or c in ("p_fail", "p_diverge", "success_lower_95") or c.startswith("claim_")]
-    return summ.assign(**{c: math.nan for c in estimates}, random_sample=False)
+    return summ.assign(**{c: math.nan for c in estimates}, random=False, random_sample=False)
+
+
+def correlated_columns(spec: Spec) -> dict[str, list[str]]:
+    """Each dispersed column's partners in the [[correlation]] copula (a per-axis vector's axes
+    named by their columns)."""
+    def cols(name: str) -> list[str]:
+        d = next(d for d in spec.dispersions if d.name == name)
+        return [f"{name}_{a}" for a in AXES] if d.name in VECTOR_FIELDS else [name]
+    out: dict[str, list[str]] = {}
+    for c in spec.correlations:
+        for a, b in ((c.a, c.b), (c.b, c.a)):
+            for col in cols(a):
+                out.setdefault(col, []).extend(cols(b))
+    return out
 
 
 def stopping_table(spec: Spec, runs: pd.DataFrame) -> pd.DataFrame:

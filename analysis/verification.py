@@ -114,7 +114,8 @@ def random_sample_rows(case_runs: pd.DataFrame, spec: Spec, reliability: float, 
     random = is_random(case_runs)
     n = len(case_runs)
     if state is not None and state.claim:
-        rel = sequential_verdict(state.claim, state.judged, confidence)
+        rel = sequential_verdict(state.claim, state.judged, confidence,
+                                 stopping.success_bound(spec.stopping, state, confidence))
     else:
         fails = int(fails_requirements(case_runs, metric_requirements(spec)).sum())
         rel = reliability_verdict(fails, n, reliability, confidence, random)

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from analysis.stats.failure_drivers import by_quintile, failure_drivers
+from analysis.stats.failure_drivers import by_quintile, failure_drivers, holm
 from analysis.stats.intervals import success_lower_bound, tolerance_bound
 from analysis.stats.sensitivity import sobol_indices
 from conftest import assert_refused, assert_resumes_to, sorted_rows
@@ -129,6 +129,10 @@ def test_a_sensitivity_study_runs_its_saltelli_design_and_analyzes(write_spec, t
     assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
     t = pd.read_csv(tmp_path / "s" / "analysis" / "sensitivity.csv")
     assert {"parameter", "metric", "S1", "S1_conf", "ST", "ST_conf"} <= set(t.columns)
+    # Saltelli rows are chosen points, no random sample: no drivers, no i.i.d. intervals
+    assert pd.read_csv(tmp_path / "s" / "analysis" / "failure_drivers.csv").empty
+    summ = pd.read_csv(tmp_path / "s" / "analysis" / "summary.csv").iloc[0]
+    assert not summ["random"] and math.isnan(summ["p_fail_lo"]) and math.isnan(summ["mse_z_mean_lo"])
     z = t[t["metric"] == "mse_z"].set_index("parameter")
     assert z.loc["mass_scale", "ST"] > 0.5 > z.loc["kp_z", "S1"]  # the mass offset drives MSE z
 
@@ -205,6 +209,33 @@ def test_failure_drivers_are_scipy_ks_tests_between_failed_and_passed_runs():
     q = by_quintile(runs, "mass_scale", req)
     assert len(q) == 5 and q["n"].sum() == 400
     assert q["p_fail"].iloc[0] > q["p_fail"].iloc[2] < q["p_fail"].iloc[4]  # both tails of the mass fail
+    # Holm over the case's two tests: the smaller p doubled, the larger kept (never below it)
+    p_small, p_large = sorted(d["p_value"])
+    assert sorted(d["p_holm"]) == [min(1.0, 2 * p_small), min(1.0, max(2 * p_small, p_large))]
+
+
+def test_holm_adjusts_each_p_value_by_its_rank_and_keeps_the_order():
+    p = np.array([0.01, 0.04, 0.03, 0.005, 0.5])
+    # by hand: ranks 0.005 (x5), 0.01 (x4), 0.03 (x3), 0.04 (x2), 0.5 (x1); running maximum, capped at 1
+    expect = [0.04, 0.09, 0.09, 0.025, 0.5]
+    np.testing.assert_allclose(holm(p), expect)
+    rng = np.random.default_rng(0)
+    for _ in range(200):  # the step-down definition, brute force
+        q = rng.uniform(0, 0.2, rng.integers(1, 8))
+        srt = np.sort(q)
+        ref = [max(min(1.0, (len(q) - j) * srt[j]) for j in range(int(np.searchsorted(srt, v, "right"))))
+               for v in q]
+        np.testing.assert_allclose(holm(q), ref)
+
+
+def test_a_driver_correlated_with_another_says_so():
+    rng = np.random.default_rng(1)
+    mass = rng.uniform(0.8, 1.2, 300)
+    runs = pd.DataFrame({"controller": "linear", "status": "ok", "mass_scale": mass,
+                         "kp_z": mass + rng.normal(0, 0.01, 300), "mse_z": (mass - 1.0) ** 2 * 20})
+    d = failure_drivers(runs, ["controller"], ["mass_scale", "kp_z"], {"mse_z_max": 0.5},
+                        {"kp_z": ["mass_scale"], "mass_scale": ["kp_z"]}).set_index("parameter")
+    assert d.loc["kp_z", "p_holm"] < 1e-6 and "correlated with mass_scale" in d.loc["kp_z", "note"]
 
 
 BAD = [

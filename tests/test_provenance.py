@@ -5,6 +5,7 @@ import shutil
 import subprocess
 import sys
 import tomllib
+from importlib.metadata import version
 from pathlib import Path
 
 import pandas as pd
@@ -47,6 +48,8 @@ def test_rows_and_study_toml_carry_the_code_version(tiny_spec, tmp_path):
     doc = tomllib.loads((tmp_path / "s" / "study.toml").read_text())
     assert doc["provenance"]["code_version"] == CODE_VERSION
     assert doc["provenance"]["numba"] and doc["provenance"]["numpy"]
+    # the libraries that choose the runs of the designs beyond crude Monte Carlo are recorded too
+    assert doc["provenance"]["openturns"] == version("openturns") and doc["provenance"]["SALib"] == version("SALib")
 
 
 def pipeline_in(copy: Path, cache: Path):

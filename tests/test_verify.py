@@ -157,6 +157,11 @@ def test_a_stopping_claim_takes_its_designs_verdict(write_spec, tmp_path, capsys
     row = verification(tmp_path / "s", jobs=1).table.set_index("requirement").loc["reliability"]
     assert row["verdict"] == {"shown": "verified", "refuted": "refuted", "open": "undecided"}[claim]
     assert (row["limit"], row["confidence"]) == (0.9, 0.9) and "sequential" in row["method"]
+    # the bound is the design's exact one-sided one: Clopper-Pearson's when the first look decided
+    s = next(iter(state.values()))
+    if s.closed and s.judged == 20:
+        assert row["bound"] == pytest.approx(stats.beta.ppf(0.1, 20 - s.failures, s.failures + 1), abs=1e-9)
+    assert math.isfinite(row["bound"]) == s.closed
     assert main(["verify", str(tmp_path / "s"), "--reliability", "0.95"]) == 2
     assert "stopping.claim" in capsys.readouterr().err
 

@@ -104,10 +104,11 @@ def margin_verdict(worst: float, where: str, limit: float, n: int, confidence: f
                    f"{where}; {n} runs give {reached:.3g} confidence, below {confidence:g}")
 
 
-def sequential_verdict(claim: str, n: int, confidence: float) -> Verdict:
-    """A [stopping] claim, as its design judged it over the whole sequence of looks (stopping.csv)."""
+def sequential_verdict(claim: str, n: int, confidence: float, bound: float = math.nan) -> Verdict:
+    """A [stopping] claim, as its design judged it over the whole sequence of looks (stopping.csv),
+    with the design's exact one-sided lower bound on success where it has one."""
     verdict = {"shown": VERIFIED, "refuted": REFUTED}.get(claim, UNDECIDED)
-    return Verdict(verdict, math.nan, confidence, n, "the [stopping] design's sequential verdict",
+    return Verdict(verdict, bound, confidence, n, "the [stopping] design's sequential verdict",
                    "" if verdict != UNDECIDED else "the design has not closed the claim")
 
 

@@ -104,6 +104,16 @@ class Estimate:
     how: str
 
 
+def success_bound(st: Stopping, state: CaseState, confidence: float) -> float:
+    """The one-sided lower bound on success at ``confidence`` after a closed case, exact for the
+    sequential design; NaN when no binomial computation covers the rule or the case is open."""
+    design = rule_design(st)
+    if not state.closed or design is None or state.judged not in design.looks:
+        return math.nan
+    k = design.looks.index(state.judged)
+    return 1.0 - interval(design, k, state.failures, confidence, sided="upper")[1]
+
+
 def estimate(st: Stopping, state: CaseState) -> Estimate:
     """P(fail) and its interval: exact for the sequential design (stagewise ordering) when the
     rule depends on failures alone and the case has stopped; else the fixed-n Clopper-Pearson

@@ -30,6 +30,9 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
+PROVENANCE_LIBRARIES = ("numpy", "numba", "scipy", "openturns", "SALib", "lander-mc")
+
+
 class StoredRow(NamedTuple):
     """The identity of one stored row: what the inventory sets against the spec."""
 
@@ -103,9 +106,9 @@ class Store:
 
     def freeze(self, document: dict) -> None:
         """Write study.toml (atomically) with the provenance of this code: the version that makes
-        the rows, and the libraries beside it."""
-        provenance = {"code_version": CODE_VERSION,
-                      **{lib: installed(lib) for lib in ("numpy", "numba", "scipy", "lander-mc")}}
+        the rows, and the libraries that fly them or choose them (OpenTURNS picks the points of the
+        rare-event designs, SALib those of [sensitivity], scipy those of the samplers and searches)."""
+        provenance = {"code_version": CODE_VERSION, **{lib: installed(lib) for lib in PROVENANCE_LIBRARIES}}
         self.root.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(self.spec_path, tomli_w.dumps({**document, "provenance": provenance}).encode())
 

@@ -89,10 +89,15 @@ def stopping_section(a: Analysis) -> list[str]:
     """Where each case of a sequential study closed, and why."""
     if a.stopping.empty:
         return []
+    t = a.stopping.drop(columns=["case_id"])
+    claim = "" if t["error_rate"].isna().all() else (
+        f" The claim's boundaries form a group-sequential design whose error over the whole sequence of "
+        f"looks is exact: with a true reliability of exactly the one claimed it is shown with probability "
+        f"{t['error_rate'].iloc[0]:.4f} and refuted with {t['refute_error_rate'].iloc[0]:.4f}.")
     return ["## Sequential stopping", "",
             "Each open case got another batch of replicates until all its targets held at a batch "
-            "boundary (judged on replicates 0..n-1 only), or it reached max_replicates.", "",
-            md(a.stopping), ""]
+            "boundary (judged on replicates 0..n-1 only), or it reached max_replicates." + claim
+            + " P(fail)'s interval is the one its `interval` column names.", "", md(t), ""]
 
 
 def rare_event_section(a: Analysis) -> list[str]:

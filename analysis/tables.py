@@ -117,28 +117,36 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
 
 
 def adaptive_tables(spec: Spec, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
-    """rare_event.csv and worst_case.csv: each case's algorithm replayed on the stored rows."""
+    """rare_event.csv and worst_case.csv: each case's algorithm replayed on the stored rows (a
+    case whose design is not finished is an error that names it, never a missing row)."""
     empty = {"rare_event": pd.DataFrame(), "worst_case": pd.DataFrame()}
     if not spec.adaptive:
         return empty
-    done = progress(spec, stored_rows(runs)).results
     labels = {c.case_id: c.values for c in cases_of(spec)}
-    rows = []
-    for case_id, res in done.items():
-        if spec.rare_event:
-            rows.append({**labels[case_id], "method": spec.rare_event.method,
-                         "failure": spec.rare_event.describe() + " or not ok", "p_fail": res.p_fail, "cov": res.cov,
-                         "ci_lo": res.ci_lo, "ci_hi": res.ci_hi, "levels": res.levels, "n_runs": res.n_runs,
-                         "thresholds": " ".join(f"{t:.4g}" for t in res.thresholds),
-                         "design_point": " ".join(f"{k}={v:.4g}" for k, v in res.design_point.items()),
-                         "beta": res.beta, "note": res.note})
-        else:
-            w = spec.worst_case
-            params = {c: res.row.get(c) for c in design_columns(spec)}
-            rows.append({**labels[case_id], "metric": w.metric, "goal": "maximize" if w.maximize else "minimize",
-                         "value": res.value, "status": res.row["status"], "run_id": res.run.run_id, **params,
-                         "n_runs": res.n_runs})
+    done = progress(spec, stored_rows(runs)).finished(labels)
+    rows = [rare_event_row(spec, res) if spec.rare_event else worst_case_row(spec, res) for res in done.values()]
+    rows = [{**labels[case_id], **row} for case_id, row in zip(done, rows)]
     return {**empty, "rare_event" if spec.rare_event else "worst_case": pd.DataFrame(rows)}
+
+
+def rare_event_row(spec: Spec, res) -> dict:
+    """A case's row of rare_event.csv: the estimate, its interval and what it rests on."""
+    r = spec.rare_event
+    return {"method": r.method, "failure": r.describe() + " or not ok", "p_fail": res.p_fail, "cov": res.cov,
+            "ci_lo": res.ci_lo, "ci_hi": res.ci_hi, "n_independent": res.n_independent, "interval": res.interval,
+            "levels": res.levels, "n_runs": res.n_runs,
+            "thresholds": " | ".join(" ".join(f"{t:.4g}" for t in ts) for ts in res.thresholds),
+            "design_point": "; ".join(" ".join(f"{k}={v:.4g}" for k, v in point.items()) + f" (beta {b:.3g})"
+                                      for point, b in zip(res.design_points, res.betas)),
+            "beta": min(res.betas, default=math.nan), "note": res.note}
+
+
+def worst_case_row(spec: Spec, res) -> dict:
+    """A case's row of worst_case.csv: the worst run found and where it is."""
+    w = spec.worst_case
+    return {"metric": w.metric, "goal": "maximize" if w.maximize else "minimize", "value": res.value,
+            "status": res.row["status"], "run_id": res.run.run_id,
+            **{c: res.row.get(c) for c in design_columns(spec)}, "n_runs": res.n_runs}
 
 
 def not_a_sample(summ: pd.DataFrame) -> pd.DataFrame:

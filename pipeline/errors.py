@@ -29,5 +29,9 @@ class VersionMismatch(RuntimeError):
     """Rows came back from a worker whose sources differ from this pipeline's (another version)."""
 
 
+class ReplayError(RuntimeError):
+    """An adaptive design's replay against the stored runs did not give every case's result."""
+
+
 USAGE_ERRORS = (SpecError, StorePathError)  # exit 2
-RUN_ERRORS = (StoreBusy, VersionMismatch)  # exit 1
+RUN_ERRORS = (StoreBusy, VersionMismatch, ReplayError)  # exit 1

@@ -142,22 +142,31 @@ def adapt(spec: Spec, store: Store, fly, where: str, say: Print) -> None:
 
     stored = stored_rows(version_rows(store.read_runs(STATE_COLUMNS), CODE_VERSION))
     for case in cases(spec):
-        shown: set[int | None] = set()
+        shown: set[str] = set()
 
         def evaluate(runs: list[Run]) -> list[dict]:
             missing = list({r.run_id: r for r in runs if r.run_id not in stored}.values())
             if missing:
-                if missing[0].level not in shown:
-                    shown.add(missing[0].level)
-                    say(f"{case_label(case.values)}: level {missing[0].level}, {len(runs)} runs per batch, "
+                if stage(spec, missing[0]) not in shown:
+                    shown.add(stage(spec, missing[0]))
+                    say(f"{case_label(case.values)}: {stage(spec, missing[0])}, {len(runs)} runs per batch, "
                         f"on {where}")
+                before = set(store.part_files())
                 fly(iter(missing), len(missing))
-                new = version_rows(store.read_runs(STATE_COLUMNS), CODE_VERSION)
-                stored.update(stored_rows(new[new["run_id"].isin({r.run_id for r in missing})]))
+                written = [f for f in store.part_files() if f not in before]  # the chunks of this batch
+                stored.update(stored_rows(version_rows(store.read_runs(STATE_COLUMNS, written), CODE_VERSION)))
             return [stored[r.run_id] for r in runs]
 
         result = replay(spec, case, evaluate)
         say(f"{case_label(case.values)}: done, {result.n_runs} runs")
+
+
+def stage(spec: Spec, run: Run) -> str:
+    """Where an adaptive design's run belongs: its level, and its replication in subset simulation."""
+    r = spec.rare_event
+    if r and r.method == "subset":
+        return f"replication {run.replicate // r.replication_runs + 1} of {r.replications}, level {run.level}"
+    return f"level {run.level}"
 
 
 def rounds(spec: Spec, store: Store, expected: set[str], run, where: str, say: Print) -> None:

@@ -32,7 +32,8 @@ def point_run(spec: Spec, case: Case, x: np.ndarray, k: int, level: int, seed: i
                random=True, level=level)
 
 
-def case_seed(spec: Spec, case: Case) -> int:
-    """The seed of a case's algorithm (OpenTURNS, differential evolution), from the study seed."""
-    ss = np.random.SeedSequence(spec.seed, spawn_key=(zlib.crc32(case.case_id.encode()), 3))
+def case_seed(spec: Spec, case: Case, *stream: int) -> int:
+    """The seed of a case's algorithm (OpenTURNS, differential evolution), from the study seed;
+    ``stream`` tells apart the independent runs of one algorithm (subset simulation's replications)."""
+    ss = np.random.SeedSequence(spec.seed, spawn_key=(zlib.crc32(case.case_id.encode()), 3, *stream))
     return int(ss.generate_state(1, np.uint32)[0])

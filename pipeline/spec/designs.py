@@ -25,11 +25,12 @@ STOPPING_KEYS = ("batch", "max_replicates", "p_fail_halfwidth", "mean_halfwidth"
 CLAIM_KEYS = ("reliability", "confidence")
 SENSITIVITY_KEYS = ("method", "n")
 SENSITIVITY_METHODS = ("sobol",)
-SUBSET_KEYS = ("samples_per_level", "p0", "max_levels")
+SUBSET_KEYS = ("samples_per_level", "p0", "max_levels", "replications")
 IMPORTANCE_KEYS = ("samples", "search_budget")
 RARE_EVENT_KEYS = ("method", "failure", *SUBSET_KEYS, *IMPORTANCE_KEYS)
 RARE_EVENT_METHODS = ("subset", "importance")
 WORST_CASE_KEYS = ("maximize", "minimize", "budget")
+SMALLEST_FLOOR = 1e-150  # p0^max_levels may not go below it (OpenTURNS' smallest subset probability ~1.5e-154)
 MAX_VERTICES = 64  # a worst-case search flies the box's vertices first up to this many (d <= 6)
 FIRST_GENERATION = 5  # differential evolution's smallest population
 FAILURE = re.compile(r"^\s*([a-z_]+)\s*([<>])\s*([-+0-9.eE]+)\s*$")
@@ -65,9 +66,10 @@ class Sensitivity:
 
 @dataclass(frozen=True)
 class RareEvent:
-    """A small failure probability by subset simulation (samples_per_level, p0, max_levels) or
-    importance sampling (samples, search_budget). Failure: any of the conditions (metric, above,
-    threshold), ``metric > threshold`` when above, or a run that did not end ok."""
+    """A small failure probability by subset simulation (samples_per_level, p0, max_levels, and
+    the independent replications whose spread gives the interval) or importance sampling
+    (samples, search_budget). Failure: any of the conditions (metric, above, threshold),
+    ``metric > threshold`` when above, or a run that did not end ok."""
 
     method: str
     conditions: tuple[tuple[str, bool, float], ...]
@@ -76,13 +78,20 @@ class RareEvent:
     max_levels: int = 0
     samples: int = 0
     search_budget: int = 0
+    replications: int = 0
+
+    @property
+    def replication_runs(self) -> int:
+        """The most runs one subset simulation can take: every level."""
+        return self.samples_per_level * (self.max_levels + 1)
 
     @property
     def max_runs(self) -> int:
-        """The most runs a case can take: every level, or the search and the samples."""
+        """The most runs a case can take: every level of every replication, or the search and
+        the samples."""
         if self.method == "importance":
             return self.search_budget + self.samples
-        return self.samples_per_level * (self.max_levels + 1)
+        return self.replications * self.replication_runs
 
     def settings(self) -> dict[str, Any]:
         """The method's keys and values, as a spec writes them."""
@@ -262,9 +271,10 @@ def parse_sensitivity(path: Path, doc: dict[str, Any], dispersions: tuple[Disper
 def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...],
                      metrics: list[str]) -> RareEvent | None:
     """[rare_event]: method, failure = "metric > threshold", and for subset simulation
-    samples_per_level, p0 and max_levels conditional levels after the first at the most (an
-    estimate no smaller than p0^max_levels); for importance sampling, samples and the
-    search_budget of the design point's search."""
+    samples_per_level, p0, max_levels conditional levels after the first at the most (an
+    estimate no smaller than p0^max_levels) and the independent replications (2 at least:
+    their spread is the interval); for importance sampling, samples and the search_budget of
+    the design points' search."""
     from pipeline.spec.load import suggest
 
     t = table_of(path, doc, "rare_event", RARE_EVENT_KEYS)
@@ -312,7 +322,12 @@ def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispers
         raise SpecError(path, "rare_event.p0", f"must split samples_per_level = {n} into whole chains: "
                                                f"samples_per_level x p0 = {chains:g} must divide {n}")
     levels = whole(path, "rare_event.max_levels", t.get("max_levels", 10))
-    return RareEvent(method, tuple(conditions), n, p0, levels)
+    if p0 ** levels < SMALLEST_FLOOR:
+        raise SpecError(path, "rare_event.max_levels", f"must keep p0^max_levels >= {SMALLEST_FLOOR:g}, the "
+                                                       f"smallest probability it can estimate; p0 = {p0:g} allows "
+                                                       f"{math.floor(math.log(SMALLEST_FLOOR) / math.log(p0))} at most")
+    replications = whole(path, "rare_event.replications", t.get("replications", 4), 2)
+    return RareEvent(method, tuple(conditions), n, p0, levels, replications=replications)
 
 
 def parse_worst_case(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...],

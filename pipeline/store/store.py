@@ -173,11 +173,12 @@ class Store:
         atomic_write_table(pa.Table.from_pandas(trace.assign(run_id=run_id), preserve_index=False), path)
         return path
 
-    def read_runs(self, columns: list[str] | None = None) -> pd.DataFrame:
-        """Every stored row in this code's schema (a column a chunk lacks reads as null)."""
+    def read_runs(self, columns: list[str] | None = None, files: list[Path] | None = None) -> pd.DataFrame:
+        """Every stored row (or those of the chunks ``files``) in this code's schema (a column a
+        chunk lacks reads as null)."""
         import pyarrow.dataset as ds  # it loads pandas: a third of a second that a run's start skips
 
-        files = self.part_files()
+        files = self.part_files() if files is None else files
         table = ds.dataset(files, schema=SCHEMA, format="parquet").to_table(columns=columns) if files \
             else SCHEMA.empty_table().select(columns or SCHEMA.names)
         return table.to_pandas()

@@ -42,9 +42,10 @@ def threshold(p: float) -> float:
     return stats.norm.isf(p / 2) * SIGMA * G / KP_Z
 
 
-def rare_spec(write_spec, p: float, n: int = 1000, seed: int = 1, name: str = "rare"):
+def rare_spec(write_spec, p: float, n: int = 500, seed: int = 1, name: str = "rare", replications: int = 3):
     return write_spec(HOVER.format(seed=seed) + f'[rare_event]\nmethod = "subset"\nfailure = "final_err_m > '
-                      f'{threshold(p):.6f}"\nsamples_per_level = {n}\np0 = 0.1\nmax_levels = 8\n', name)
+                      f'{threshold(p):.6f}"\nsamples_per_level = {n}\np0 = 0.1\nmax_levels = 8\n'
+                      f'replications = {replications}\n', name)
 
 
 def estimate(store) -> pd.Series:
@@ -52,19 +53,22 @@ def estimate(store) -> pd.Series:
     return pd.read_csv(store / "analysis" / "rare_event.csv").iloc[0]
 
 
-def test_subset_simulation_finds_a_1e_4_tail_within_a_factor_2_in_at_most_6000_runs(write_spec, tmp_path):
+def test_subset_simulation_finds_a_1e_4_tail_within_a_factor_2_in_three_replications_of_five_levels(write_spec,
+                                                                                                    tmp_path):
     run_study(rare_spec(write_spec, 1e-4), tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
     assert 0.5e-4 <= e["p_fail"] <= 2e-4
-    assert e["ci_lo"] <= 1e-4 <= e["ci_hi"]
-    assert e["n_runs"] <= 6000 and e["levels"] >= 4
+    assert e["ci_lo"] <= 1e-4 <= e["ci_hi"] and e["n_independent"] == 3
+    assert e["n_runs"] <= 3 * 500 * 5 and e["levels"] >= 4
     rows = pd.read_parquet(tmp_path / "s" / "runs")
     assert len(rows) == e["n_runs"] and sorted(rows["level"].unique()) == list(range(e["levels"]))
     assert rows["seed"].nunique() == len(rows)  # each run its own noise seed
+    # replication j's runs are replicates j x 500 x 9 onwards (samples_per_level x (max_levels + 1))
+    assert sorted((rows["replicate"] // (500 * 9)).unique()) == [0, 1, 2]
 
 
 def test_subset_simulation_agrees_with_crude_monte_carlo_at_5_percent(write_spec, tmp_path):
-    run_study(rare_spec(write_spec, 0.05, n=500), tmp_path / "subset", **QUIET)
+    run_study(rare_spec(write_spec, 0.05, n=500, replications=2), tmp_path / "subset", **QUIET)
     e = estimate(tmp_path / "subset")
     crude = write_spec(HOVER.format(seed=3).replace('[study]\nname = "rare"', '[study]\nname = "crude"\nreplicates = 2000')
                        + f"[requirements]\nfinal_err_m_max = {threshold(0.05):.6f}\n", "crude")
@@ -77,7 +81,7 @@ def test_subset_simulation_agrees_with_crude_monte_carlo_at_5_percent(write_spec
 
 
 def test_the_same_estimate_at_any_jobs_and_after_a_kill(write_spec, tmp_path):
-    spec = rare_spec(write_spec, 1e-3, n=500, seed=5)
+    spec = rare_spec(write_spec, 1e-3, n=500, seed=5, replications=2)
     run_study(spec, tmp_path / "one", jobs=1, **QUIET)
     run_study(spec, tmp_path / "two", jobs=2, **QUIET)
     pd.testing.assert_frame_equal(sorted_rows(tmp_path / "one"), sorted_rows(tmp_path / "two"))
@@ -123,11 +127,66 @@ def test_importance_sampling_is_the_same_at_any_jobs_and_after_a_kill(write_spec
     assert_resumes_to(spec, store, tmp_path / "one", 20)  # in the middle of the design point search
 
 
+UNEQUAL = HOVER.replace("mean = 1.0,", "mean = 1.01,")  # mass scale N(1.01, 0.05): heavy fails more than light
+
+
+def unequal_sides(c: float) -> tuple[float, float]:
+    """P(too heavy) and P(too light) for final_err_m > c: s > 1 + c Kp_z / g or s < 1 - c Kp_z / g."""
+    edge = c * KP_Z / G
+    return stats.norm.sf((edge - 0.01) / SIGMA), stats.norm.sf((edge + 0.01) / SIGMA)
+
+
+def test_importance_sampling_sees_both_unequal_sides_and_its_interval_holds_the_truth(write_spec, tmp_path):
+    """Too heavy (1.7e-4) and too light (3.3e-5): one design point would cover the heavier side,
+    whose probability alone lies below the interval."""
+    c = 1.0982
+    heavy, light = unequal_sides(c)
+    spec = write_spec(UNEQUAL.format(seed=3) + f'[rare_event]\nmethod = "importance"\nfailure = "final_err_m > {c}"\n'
+                      "samples = 1000\nsearch_budget = 100\n", "unequal")
+    run_study(spec, tmp_path / "s", **QUIET)
+    e = estimate(tmp_path / "s")
+    assert e["ci_lo"] <= heavy + light <= e["ci_hi"] and heavy < e["ci_lo"], (e["ci_lo"], heavy + light, e["ci_hi"])
+    points = [float(p.split()[0].split("=")[1]) for p in e["design_point"].split("; ")]
+    assert points == pytest.approx([1 + c * KP_Z / G, 1 - c * KP_Z / G], abs=2e-3)  # heavy first: the nearer
+    assert e["n_independent"] == 1000 and not isinstance(e["note"], str)
+
+
 def test_a_design_point_search_out_of_budget_gives_no_estimate_and_says_so(write_spec, tmp_path):
     run_study(importance_spec(write_spec, 1e-3, samples=100, budget=10), tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
     assert math.isnan(e["p_fail"]) and "did not reach the failure set's edge in search_budget = 10" in e["note"]
     assert len(pd.read_parquet(tmp_path / "s" / "runs")) <= 10  # the search's runs, no samples
+
+
+def test_a_search_the_budget_cuts_after_one_side_gives_no_estimate_and_says_so(write_spec, tmp_path):
+    """24 runs find both sides but not the end of MultiFORM's search for a third region: no estimate
+    around what it found (its interval would be too tight were another region left), no samples."""
+    spec = write_spec(UNEQUAL.format(seed=3) + '[rare_event]\nmethod = "importance"\nfailure = "final_err_m > 1.0982"\n'
+                      "samples = 100\nsearch_budget = 24\n", "cut")
+    run_study(spec, tmp_path / "s", **QUIET)
+    e = estimate(tmp_path / "s")
+    assert math.isnan(e["p_fail"]) and "spent search_budget = 24 runs after 2 design point(s)" in e["note"]
+    rows = pd.read_parquet(tmp_path / "s" / "runs")
+    assert len(rows) == e["n_runs"] <= 24 and set(rows["level"]) == {0}
+
+
+def test_an_unfinished_design_is_an_error_naming_its_case_and_status_still_counts_it(write_spec, tmp_path, capsys):
+    """A store that lacks some of a case's runs (a chunk lost): analyze refuses, naming the case,
+    and writes nothing; status replays what is there (OpenTURNS must not turn the gap into its own error)."""
+    import pyarrow.parquet as pq
+
+    spec = write_spec(HOVER.format(seed=4).replace('kind = "linear"\n', 'kind = "linear"\n[sweep]\nkp_z = [0.64, 0.8]\n')
+                      + '[rare_event]\nfailure = "final_err_m > 0.3"\nsamples_per_level = 20\np0 = 0.5\n'
+                      "max_levels = 3\nreplications = 2\n")
+    store = run_study(spec, tmp_path / "s", **QUIET)
+    second = [f for f in store.part_files() if 0.8 in pq.read_table(f, columns=["kp_z"]).column("kp_z").to_pylist()]
+    second[-1].unlink()
+    assert main(["status", str(store.root)]) == 0
+    assert "missing 0" not in capsys.readouterr().out
+    assert main(["analyze", str(store.root), "--jobs", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "kp_z=0.8 waits for" in err and "kp_z=0.64" not in err and "Traceback" not in err, err
+    assert not (store.root / "analysis").exists()
 
 
 def test_a_worst_case_search_finds_the_vertex_within_its_budget_and_replays(write_spec, tmp_path):

@@ -90,7 +90,7 @@ def importance(spec: Spec, case: Case, evaluate: Evaluate) -> RareResult:
     points = [dict(zip(names, map(float, f.getPhysicalSpaceDesignPoint()))) for f in forms]
     betas = [float(f.getHasoferReliabilityIndex()) for f in forms]
     searched = RareResult(math.nan, math.nan, 1, [], len(stages.distinct), design_points=points, betas=betas)
-    if not forms:
+    if not forms:  # a search off the limit state, or one the budget stopped before MultiFORM kept its point
         searched.note = (f"the design point search did not reach the failure set's edge in search_budget = "
                          f"{r.search_budget} runs: raise it")
         return searched

@@ -158,6 +158,22 @@ def test_a_design_point_search_out_of_budget_gives_no_estimate_and_says_so(write
     assert len(pd.read_parquet(tmp_path / "s" / "runs")) <= 10  # the search's runs, no samples
 
 
+def test_a_last_level_whose_runs_all_fail_has_reached_the_failure_set(write_spec, tmp_path):
+    """Seed 93, third replication: its fourth threshold falls a hair short of c, and every chain
+    of its fifth level stays beyond c (185 of its 300 runs fail), so SubsetSampling stops without
+    recording that level; it is a replication that reached the failure set, with its estimate,
+    not one whose levels stalled."""
+    c = 1.14870877  # P(final_err_m > c) = 1e-4 with s ~ N(1.01, 0.05)
+    spec = write_spec(UNEQUAL.format(seed=93).replace("duration_s = 60.0", "duration_s = 20.0")
+                      + f'[rare_event]\nfailure = "final_err_m > {c}"\nsamples_per_level = 300\np0 = 0.1\n'
+                      "max_levels = 8\nreplications = 3\n", "last")
+    run_study(spec, tmp_path / "s", **QUIET)
+    e = estimate(tmp_path / "s")
+    last = e["thresholds"].split(" | ")[2].split()
+    assert float(last[-2]) < c and float(last[-1]) == pytest.approx(c, rel=1e-3) and len(last) == 5
+    assert e["ci_lo"] <= sum(unequal_sides(c)) <= e["ci_hi"] and not isinstance(e["note"], str)
+
+
 def test_a_search_the_budget_cuts_after_one_side_gives_no_estimate_and_says_so(write_spec, tmp_path):
     """24 runs find both sides but not the end of MultiFORM's search for a third region: no estimate
     around what it found (its interval would be too tight were another region left), no samples."""

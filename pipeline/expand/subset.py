@@ -86,13 +86,21 @@ def replication(spec: Spec, case: Case, evaluate: Evaluate, j: int) -> Replicati
     blocks = r.samples_per_level // chains
     first = j * r.replication_runs
     count = {"runs": 0, "calls": 0}
+    above, threshold = event_threshold(r)
+    # level -> whether each of its runs is in the failure set. SubsetSampling flies a last level
+    # without recording it when every chain's state lies beyond the threshold it compares them
+    # with: the failure threshold when some of that level's runs are in the failure set (the
+    # levels reached it, and the estimate stands), a plateau's when none are (they stalled)
+    failed: dict[int, list[bool]] = {}
 
     def batch(X: np.ndarray) -> list[list[float]]:
         k, level = first + count["runs"], count["calls"] // blocks
         runs = [point_run(spec, case, x, k + i, level, replicate_seed(spec.seed, k + i)) for i, x in enumerate(X)]
         count["runs"] += len(runs)
         count["calls"] += 1
-        return [[limit_value(row, r.conditions)] for row in evaluate(runs)]
+        values = [limit_value(row, r.conditions) for row in evaluate(runs)]
+        failed.setdefault(level, []).extend(v > threshold if above else v < threshold for v in values)
+        return [[v] for v in values]
 
     limit = LimitState(batch)
     ot.RandomGenerator.SetSeed(case_seed(spec, case, j))
@@ -109,12 +117,14 @@ def replication(spec: Spec, case: Case, evaluate: Evaluate, j: int) -> Replicati
             raise
     thresholds = list(algo.getThresholdPerStep())
     levels = count["calls"] // blocks
-    above, threshold = event_threshold(r)
-    if not thresholds or (thresholds[-1] < threshold if above else thresholds[-1] > threshold):
+    beyond = thresholds and (thresholds[-1] >= threshold if above else thresholds[-1] <= threshold)
+    unrecorded = len(thresholds) < levels and any(failed[levels - 1])
+    if not (beyond or unrecorded):
         why = (f"{r.max_levels} levels past the first did not reach it" if levels > r.max_levels
                else "its levels stalled: no run went further")
         return Replication(math.nan, levels, thresholds, why)
-    return Replication(float(algo.getProbabilityEstimatePerStep()[-1]), levels, thresholds)
+    return Replication(float(algo.getProbabilityEstimatePerStep()[-1]), levels,
+                       thresholds if beyond else thresholds + [threshold])
 
 
 def ended_after_a_level(algo) -> bool:

@@ -200,7 +200,7 @@ def rare_event_levels(a: Analysis, folder: Path) -> Path | None:
     ax.scatter(x[failed], y[failed], s=20, facecolors="none", edgecolors="red", lw=0.8, label="failed")
     ax.set(xlabel=params[0], ylabel=params[1] if len(params) > 1 else a.rare_metric,
            title="Importance sampling: the search (0) and the samples (1)"
-           if a.rare_event["method"].iloc[0] == "importance" else "Subset simulation: runs by level")
+           if a.rare_event["method"].iloc[0] == "importance" else "Subset simulation: runs by level (all replications)")
     fig.colorbar(sc, ax=ax, label="level")
     ax.legend(fontsize=8)
     return save(fig, folder / "rare_event_levels.png")

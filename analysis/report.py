@@ -110,21 +110,25 @@ def rare_event_section(a: Analysis) -> list[str]:
     shown["P(fail) [95%]"] = with_interval(t, "p_fail", "ci_lo", "ci_hi", "p")
     cases = [c for c in a.case_cols if c in shown]
     if t["method"].iloc[0] == "importance":
-        cols = cases + ["failure", "P(fail) [95%]", "cov", "n_runs", "design_point", "beta", "note"]
-        return ["## Rare event (importance sampling around FORM's design point, OpenTURNS)", "",
-                "Level 0 searches the failure set's most likely point (Cobyla, noise fixed); level 1 draws "
-                "runs from a unit normal around it in the standard space, each with its own noise, and "
-                "weighs them by the true density. beta is the design point's distance from the nominal in "
-                "standard deviations. The interval is the normal one of the weighted mean. One design "
-                "point: a failure set of separate regions is underestimated (subset simulation has no such "
-                "limit).", "", md(shown[cols]), ""]
-    cols = cases + ["failure", "P(fail) [95%]", "cov", "levels", "n_runs", "thresholds", "note"]
+        cols = cases + ["failure", "P(fail) [95%]", "cov", "n_independent", "n_runs", "design_point", "beta", "note"]
+        return ["## Rare event (importance sampling around every design point, OpenTURNS)", "",
+                "Level 0 searches the failure set's most likely points (MultiFORM: Cobyla in the standard space, "
+                "noise fixed), a point per region it finds, until a search finds no new one; level 1 draws runs "
+                "from unit normals around all of them and a tenth from the nominal density, each with its own "
+                "noise, and weighs them by the true density. beta is a design point's distance from the nominal "
+                "in standard deviations. The interval is the normal one of the weighted mean over the "
+                "n_independent samples. A search that runs out of its budget before it has looked for every "
+                "region gives no estimate: a region it missed would make the interval too tight.", "",
+                md(shown[cols]), ""]
+    cols = cases + ["failure", "P(fail) [95%]", "cov", "n_independent", "levels", "n_runs", "thresholds", "note"]
     return ["## Rare event (subset simulation, OpenTURNS)", "",
-            "Each level keeps the p0 fraction of runs nearest to failure and grows Markov chains from them; "
-            "the thresholds are the metric values each level conditioned on, ending at the failure "
-            "threshold. The interval is lognormal with the estimate's coefficient of variation (exact "
-            "binomial when one level sufficed); an empty P(fail) with an upper end means the levels ran "
-            "out first: P(fail) is below it.", "", md(shown[cols]), ""]
+            "n_independent independent subset simulations per case: each level keeps the p0 fraction of runs "
+            "nearest to failure and grows Markov chains from them, and the thresholds (each replication's, "
+            "between bars) are the metric values each level conditioned on, ending at the failure threshold. "
+            "The estimate is the replications' mean, and its interval comes from their spread (lognormal, "
+            "Student t): the replications are independent, where a subset simulation's levels and chains are "
+            "not. An empty P(fail) with an upper end means the levels ran out first: P(fail) is below it.", "",
+            md(shown[cols]), ""]
 
 
 def worst_case_section(a: Analysis) -> list[str]:

@@ -55,14 +55,14 @@ def design_lines(spec: Spec) -> list[str]:
         lines.append(f"sensitivity: Saltelli design, n = {spec.sensitivity.n}: {spec.replicates} runs per case")
     if spec.rare_event and spec.rare_event.method == "importance":
         r = spec.rare_event
-        lines.append(f"rare event: importance sampling of P({r.describe()} or not ok) around FORM's design point: "
-                     f"a search of at most {r.search_budget} runs (noise fixed), then {r.samples} runs: the run "
-                     "count above is the most it can take")
+        lines.append(f"rare event: importance sampling of P({r.describe()} or not ok) around every design point "
+                     f"MultiFORM finds: a search of at most {r.search_budget} runs (noise fixed), then {r.samples} "
+                     "runs: the run count above is the most it can take")
     elif spec.rare_event:
         r = spec.rare_event
-        lines.append(f"rare event: subset simulation of P({r.describe()} or not ok), {r.samples_per_level} runs per "
-                     f"level, p0 = {r.p0:g}, at most {r.max_levels} levels: the run count above is the most it "
-                     "can take")
+        lines.append(f"rare event: {r.replications} independent subset simulations of P({r.describe()} or not ok), "
+                     f"{r.samples_per_level} runs per level each, p0 = {r.p0:g}, at most {r.max_levels} levels "
+                     "past the first: the run count above is the most it can take")
     if spec.worst_case:
         w = spec.worst_case
         corners = vertex_count(sum(d.width for d in spec.dispersions))

@@ -91,7 +91,7 @@ def adaptive_importance(ev, name: str, repeats: int) -> str:
         algo.setMaximumOuterSampling(10)
         try:
             algo.run()
-        except RuntimeError:
+        except (RuntimeError, TypeError):  # cross-entropy: "sumPdfCritic is equal to zero", "sigma=0"
             failed += 1
             continue
         r = algo.getResult()

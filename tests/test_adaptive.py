@@ -350,6 +350,12 @@ BAD = [
      "belongs to method = subset"),
     (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nsamples = 100\n', "rare_event.samples",
      "belongs to method = importance"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nreplications = 1\n', "rare_event.replications", ">= 2"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nreplications = "4"\n', "rare_event.replications", ">= 2"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\nmethod = "importance"\nreplications = 4\n',
+     "rare_event.replications", "belongs to method = subset"),
+    (HEAD + '[rare_event]\nfailure = "mse_z > 0.5"\np0 = 0.1\nmax_levels = 200\n', "rare_event.max_levels",
+     "150 at most"),
     (HEAD + '[worst_case]\nmaximize = "mse_z"\nminimize = "fuel_kg"\nbudget = 100\n', "worst_case", "one of"),
     (HEAD + '[worst_case]\nmaximize = "mse_z"\nbudget = 5\n', "worst_case.budget", ">= 10"),
     (HEAD + 'inertia_scale = { dist = "uniform", low = 0.9, high = 1.1, per_axis = true }\n[worst_case]\n'
@@ -383,7 +389,7 @@ def test_a_failure_of_several_conditions_is_any_of_them_by_relative_margin():
 
 def test_a_failure_no_level_reaches_has_no_estimate_but_its_floor(write_spec, tmp_path):
     spec = write_spec(HOVER.format(seed=1) + '[rare_event]\nfailure = "final_err_m > 1000.0"\n'
-                      "samples_per_level = 20\np0 = 0.1\nmax_levels = 2\n")
+                      "samples_per_level = 100\np0 = 0.1\nmax_levels = 2\n")
     run_study(spec, tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
     assert math.isnan(e["p_fail"]) and e["ci_lo"] == 0.0 and e["ci_hi"] == pytest.approx(0.01)

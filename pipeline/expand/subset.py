@@ -43,6 +43,7 @@ class Replication:
     levels: int
     thresholds: list[float]
     short: str = ""  # "" when it reached the failure set
+    below_floor: bool = False  # it stopped short because its estimate fell below p0^max_levels
 
 
 def subset(spec: Spec, case: Case, evaluate: Evaluate) -> RareResult:
@@ -54,12 +55,12 @@ def subset(spec: Spec, case: Case, evaluate: Evaluate) -> RareResult:
     short = [x.short for x in reps if x.short]
     if short:
         floor = r.p0 ** r.max_levels
-        lo, hi = (0.0, floor) if len(short) == len(reps) else (math.nan, math.nan)
-        note = (f"{len(short)} of {len(reps)} replications stopped short of the failure set ({'; '.join(sorted(set(short)))})"
-                + (f": P(fail) < p0^max_levels = {floor:g}" if len(short) == len(reps) else
-                   f": P(fail) is near p0^max_levels = {floor:g}, raise max_levels"))
-        return RareResult(math.nan, math.nan, levels, thresholds, n_runs, lo, hi, note, len(reps),
-                          "none: no estimate")
+        below = all(x.below_floor for x in reps)  # every one ran out of levels: P(fail) is below the floor
+        note = (f"{len(short)} of {len(reps)} replications stopped short of the failure set "
+                f"({'; '.join(sorted(set(short)))}): " + (f"P(fail) < p0^max_levels = {floor:g}" if below else
+                                                        "no estimate"))
+        lo, hi = (0.0, floor) if below else (math.nan, math.nan)
+        return RareResult(math.nan, math.nan, levels, thresholds, n_runs, lo, hi, note, len(reps), "none: no estimate")
     p, cov, lo, hi = combined([x.p_fail for x in reps])
     return RareResult(p, cov, levels, thresholds, n_runs, lo, hi, "", len(reps),
                       f"lognormal over {len(reps)} independent replications (Student t, {len(reps) - 1} dof)")
@@ -120,9 +121,10 @@ def replication(spec: Spec, case: Case, evaluate: Evaluate, j: int) -> Replicati
     beyond = thresholds and (thresholds[-1] >= threshold if above else thresholds[-1] <= threshold)
     unrecorded = len(thresholds) < levels and any(failed[levels - 1])
     if not (beyond or unrecorded):
-        why = (f"{r.max_levels} levels past the first did not reach it" if levels > r.max_levels
-               else "its levels stalled: no run went further")
-        return Replication(math.nan, levels, thresholds, why)
+        below = algo.getProbabilityEstimatePerStep()[-1] < algo.getMinimumProbability()
+        why = ("its levels' estimate fell below p0^max_levels first" if below
+               else "its chains stalled below the failure threshold: raise samples_per_level")
+        return Replication(math.nan, levels, thresholds, why, below)
     return Replication(float(algo.getProbabilityEstimatePerStep()[-1]), levels,
                        thresholds if beyond else thresholds + [threshold])
 

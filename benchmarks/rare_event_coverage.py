@@ -8,7 +8,7 @@ The truth comes from neither estimator: scipy's brentq finds the two mass edges 
 STUDIES studies of seeds 1.. by subset simulation and as many by importance sampling, each an
 ordinary study in its own store (analysis/coverage.py), and for each method: the share of 95%
 intervals that hold the truth, the mean estimate over the truth, the estimates' coefficient of
-variation beside the mean reported one, and the runs per study. About 25 minutes on 2 cores.
+variation beside the mean reported one, and the runs per study. About half an hour on 2 cores.
 """
 
 from __future__ import annotations

@@ -13,8 +13,8 @@ often as light), P(fail) = 1e-4 either way. Printed, over REPEATS runs of each e
    pipeline/expand/subset.py does), and each replication's bias, by runs per level;
 3. NAIS and cross-entropy importance sampling: reported against empirical coefficient of
    variation, and coverage;
-4. MultiFORM on the two-sided limit state: the design points it finds with several tolerances
-   on the point and on the limit state, the pipeline's last.
+4. MultiFORM on two two-sided limit states (1e-4 and 2.6e-4): the design points it finds with
+   several tolerances on the point and on the limit state, the pipeline's last.
 """
 
 from __future__ import annotations
@@ -32,11 +32,11 @@ SIGMA, P = 0.05, 1e-4
 ot.Log.Show(ot.Log.NONE)
 
 
-def event(two_sided: bool):
-    """The failure event s - 1 > d or |s - 1| > d with P(fail) = 1e-4."""
+def event(two_sided: bool, p: float = P):
+    """The failure event s - 1 > d or |s - 1| > d with P(fail) = p."""
     mean = 1.01 if two_sided else 1.0
     tails = lambda d: stats.norm.sf((d - (mean - 1)) / SIGMA) + two_sided * stats.norm.sf((d + (mean - 1)) / SIGMA)
-    d = optimize.brentq(lambda d: tails(d) - P, 0.01, 1.0)
+    d = optimize.brentq(lambda d: tails(d) - p, 0.01, 1.0)
     g = ot.SymbolicFunction(["s"], ["abs(s - 1)" if two_sided else "s - 1"])
     return ot.ThresholdEvent(ot.CompositeRandomVector(g, ot.RandomVector(ot.Normal(mean, SIGMA))), ot.Greater(), d)
 
@@ -133,10 +133,11 @@ def main(repeats: int = 1000) -> None:
                   + "; ".join(replications(runs, k) for k in (3, 4, 8)))
         for name in ("NAIS", "cross-entropy"):
             print("  " + adaptive_importance(ev, name, repeats // 4))
-    two = event(True)
-    t = two.getThreshold()
-    for point, limit in ((1e-5, 1e-5 / t), (1e-4, 1e-5 / t), (POINT_TOLERANCE, LIMIT_TOLERANCE)):
-        print("MultiFORM, two-sided: " + multiform(two, point, limit))
+    for p in (1e-4, 2.6e-4):
+        two = event(True, p)
+        t = two.getThreshold()
+        for point, limit in ((1e-5, 1e-5 / t), (1e-4, 1e-5 / t), (POINT_TOLERANCE, LIMIT_TOLERANCE)):
+            print(f"MultiFORM, two-sided {p:g} (edges {1 + t:.4f}, {1 - t:.4f}): " + multiform(two, point, limit))
 
 
 if __name__ == "__main__":

@@ -65,6 +65,14 @@ def parser() -> argparse.ArgumentParser:
                     help="largest relative change allowed on every metric (default 1e-4)")
     cs.add_argument("--jobs", type=positive, default=2, metavar="N", help="threads (default 2)")
 
+    cm = sub.add_parser("check-margins", help="each loop's gain margin beside its flown edge of stability",
+                        description="Fly K sampled plants of SPEC as test hovers, scale one gain group at a "
+                                    "time and bisect where the flown vehicle loses stability; print that edge "
+                                    "beside the loops' predicted gain margins. Stores nothing.")
+    cm.add_argument("spec", metavar="SPEC")
+    cm.add_argument("--sample", type=positive, default=4, metavar="K", help="plants to sample (default 4)")
+    cm.add_argument("--jobs", type=positive, default=2, metavar="N", help="threads (default 2)")
+
     rp = sub.add_parser("replay", help="re-simulate one run, check it, keep its trace",
                         description="Fly RUN_ID of STORE again, check its metrics bit for bit against the "
                                     "stored row and write its trace to STORE/traces/.")
@@ -151,6 +159,8 @@ def dispatch(args: argparse.Namespace) -> int:
         command("report", "report_store")(args.store, args.jobs)
     elif args.command == "check-step":
         command("check_step", "check_step")(args.spec, args.sample, args.tolerance, args.jobs)
+    elif args.command == "check-margins":
+        command("check_margins", "check_margins")(args.spec, args.sample, args.jobs)
     else:
         return 0 if command("replay", "replay_run")(args.store, args.run_id, args.hz) else 1
     return 0

@@ -8,15 +8,15 @@ import pytest
 
 from analysis.margins.batched import many_margins
 from analysis.margins.compute import loop_margins
+from analysis.margins.hover import lateral_plant
 from analysis.margins.loops import double_integrator, lateral, run_loops
 from pipeline.cli import main
 from pipeline.sim import RunParams, simulate
+from pipeline.store.row import parameter_values
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 PAPER_90DB = {"linear": 1.18, "geometric": 5.1, "weighted_geometric": 6.3}  # MSE z at 90 dB / noise-free
-NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.0, inertia_scale_zz=1.0, mass_scale=1.0,
-               attitude_hz=10, position_hz=2, gravity_m_s2=3.711, kp_att=4.0, kd_att=3.6, kp_yaw=1.0,
-               kd_yaw=2.0, kp_z=0.64, kd_z=1.44, kp_xy=0.16, kd_xy=0.72)
+NOMINAL = parameter_values(RunParams())
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
@@ -88,7 +88,7 @@ def test_the_margins_of_loops_with_integral_action_agree_with_python_control():
     from test_margins import assert_same_margins
 
     loops = [loop for ki in (0.05, 0.2, 0.6) for loop in (
-        double_integrator(1.0, 0.64, 1.44, 0.5, ki), lateral(1.0, 3.711, 4.0, 3.6, 0.16, 0.72, 3.711, 0.1, 0.5, ki / 10))]
+        double_integrator(1.0, 0.64, 1.44, 0.5, ki), lateral(lateral_plant(NOMINAL, "x"), 4.0, 3.6, 0.16, 0.72, 0.1, 0.5, ki / 10))]
     for loop, fast in zip(loops, many_margins(loops)):
         assert_same_margins(fast, loop_margins(loop), str(loop.A.shape))
 

@@ -10,15 +10,14 @@ from scipy import signal
 
 from analysis.margins.compute import loop_margins
 from analysis.margins.filtered import attitude, lateral, steady_gain, vertical, white_acceleration
+from analysis.margins.hover import LateralPlant, lateral_plant
 from analysis.margins.loops import run_loops
+from pipeline.sim import RunParams
 from pipeline.sim.estimator import COV, EST, INPUT, SIZE, filter_measurement
+from pipeline.store.row import parameter_values
 
 T_ATT, T_POS, G = 0.1, 0.5, 3.711
-NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.1, inertia_scale_zz=0.9, mass_scale=1.1,
-               attitude_hz=10, position_hz=2, gravity_m_s2=G, kp_att=4.0, kd_att=3.6, kp_yaw=1.0,
-               kd_yaw=2.0, kp_z=0.64, kd_z=1.44, kp_xy=0.16, kd_xy=0.72, ki_xy=0.0, ki_z=0.0,
-               radius_m=10.0, period_s=30.0, altitude_m=20.0, trajectory="circle", noise_model="measurement",
-               kalman_accel_m_s2=0.1, kalman_ang_accel_rad_s2=0.1)
+NOMINAL = parameter_values(RunParams(inertia_scale=(1.0, 1.1, 0.9), mass_scale=1.1))
 
 
 def test_exact_sensors_give_the_raw_loops():
@@ -93,13 +92,15 @@ def test_the_vertical_loop_with_the_filter_is_the_flight_of_the_compiled_filter(
 
 @pytest.mark.parametrize("ki,exact_angles", [(0.0, False), (0.02, False), (0.02, True)])
 def test_the_lateral_loop_with_the_filter_is_the_flight_of_both_compiled_filters(ki, exact_angles):
-    att_gain, accel, kp, kd, kp_xy, kd_xy = 1 / 1.1, G / 1.1, 4.0, 3.6, 0.16, 0.72
+    # a geometric law's axis at 1.1 times the nominal mass: the commanded tilt carries 1 / 1.1, the
+    # filter's input u1 / m_nom = 1.1 g times its tilt, the canted engines add cant alpha
+    att_gain, cant, tilt, kp, kd, kp_xy, kd_xy = 1 / 1.1, 0.14, 1 / (1.1 * G), 4.0, 3.6, 0.16, 0.72
     q_pos, q_ang, r_pos = 0.1, 0.1, (0.04, 1e-3)
     r_ang = (0.0, 0.0) if exact_angles else (4e-4, 1e-5)
-    loop = lateral(att_gain, accel, kp, kd, kp_xy, kd_xy, G, T_ATT, T_POS, steady_gain(T_ATT, q_pos, *r_pos),
-                   steady_gain(T_ATT, q_ang, *r_ang), ki)
-    Ac = np.array([[0, 1, 0, 0], [0, 0, accel, 0], [0, 0, 0, 1], [0, 0, 0, 0.0]])
-    Ad, Bd, *_ = signal.cont2discrete((Ac, np.array([[0], [0], [0], [att_gain]]), np.eye(4), np.zeros((4, 1))),
+    loop = lateral(LateralPlant(att_gain, G, cant, tilt, 1.1 * G), kp, kd, kp_xy, kd_xy, T_ATT, T_POS,
+                   steady_gain(T_ATT, q_pos, *r_pos), steady_gain(T_ATT, q_ang, *r_ang), ki)
+    Ac = np.array([[0, 1, 0, 0], [0, 0, G, 0], [0, 0, 0, 1], [0, 0, 0, 0.0]])
+    Ad, Bd, *_ = signal.cont2discrete((Ac, np.array([[0], [cant], [0], [att_gain]]), np.eye(4), np.zeros((4, 1))),
                                       T_ATT, method="zoh")
     x = np.array([1.0, 0.2, 0.03, -0.01])
     est_pos, est_ang, integral = np.array([0.9, 0.25]), x[2:4].copy() if exact_angles else np.array([0.02, 0.0]), 0.5
@@ -112,10 +113,10 @@ def test_the_lateral_loop_with_the_filter_is_the_flight_of_both_compiled_filters
     s = state()
     for k in range(10):
         integral -= T_POS * est_pos[0]
-        theta_d = -(kp_xy * est_pos[0] + kd_xy * est_pos[1]) / G + ki / G * integral + d[k]  # what the inner loop gets
+        theta_d = -(kp_xy * est_pos[0] + kd_xy * est_pos[1]) * tilt + ki * tilt * integral + d[k]  # the inner loop's
         for _ in range(5):
             alpha = kp * (theta_d - est_ang[0]) - kd * est_ang[1]
-            accel_input = G * est_ang[0]  # u1 / m along the estimated b3, about hover
+            accel_input = 1.1 * G * est_ang[0]  # u1 / m_nom along the estimated b3, about hover
             x = Ad @ x + Bd[:, 0] * alpha
             est_pos, est_ang = position.fold(x[0:2], accel_input), angle.fold(x[2:4], alpha)
         s = loop.closed() @ s + loop.B[:, 0] * d[k]
@@ -129,7 +130,7 @@ def test_a_filter_that_trusts_its_sensors_gives_the_raw_loop_transfer():
     raw = run_loops({**NOMINAL, "ki_z": 0.2, "ki_xy": 0.02})
     built = {"roll": attitude(1.0, 4.0, 3.6, T_ATT, almost),
              "z": vertical(1 / 1.1, 0.64, 1.44, T_ATT, T_POS, almost, 0.2),
-             "y": lateral(1.0, G / 1.1, 4.0, 3.6, 0.16, 0.72, G, T_ATT, T_POS, almost, almost, 0.02)}
+             "y": lateral(lateral_plant(NOMINAL, "y"), 4.0, 3.6, 0.16, 0.72, T_ATT, T_POS, almost, almost, 0.02)}
     for name, loop in built.items():
         for w in (0.05, 0.4, 1.0, 3.0):
             z = np.exp(1j * w * loop.T)

@@ -9,13 +9,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from analysis.margins.compute import loop_margins
+from analysis.margins.hover import LateralPlant
 from analysis.margins.loops import double_integrator, lateral, run_loops
-from analysis.margins.table import PLANT_COLUMNS, margins_table
+from analysis.margins.table import margins_table
 from pipeline.sim import RunParams, simulate
+from pipeline.store.row import parameter_values
 
-NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.0, inertia_scale_zz=1.0, mass_scale=1.0,
-               attitude_hz=10, position_hz=2, gravity_m_s2=3.711, kp_att=4.0, kd_att=3.6, kp_yaw=1.0,
-               kd_yaw=2.0, kp_z=0.64, kd_z=1.44, kp_xy=0.16, kd_xy=0.72)
+
+def plant(**changes) -> dict:
+    """The stored columns of a run with these parameters: what the loops are built from."""
+    return parameter_values(RunParams(**changes))
+
+
+NOMINAL = plant()
 
 
 def frequency_sweep_pm(loop, n=200_001) -> float:
@@ -68,27 +74,27 @@ def test_a_heavier_true_inertia_raises_the_gain_margin_by_its_ratio():
 
 
 def test_lifting_the_inner_loop_equals_five_inner_steps():
-    kp, kd, T = 4.0, 3.6, 0.1
-    loop = lateral(1.0, 3.711, kp, kd, 0.16, 0.72, 3.711, T, 0.5)
+    kp, kd, T, g, b, c = 4.0, 3.6, 0.1, 3.711, 1 / 1.1, 0.18
+    loop = lateral(LateralPlant(b, g, c, 1 / (1.2 * g), 1.2 * g), kp, kd, 0.16, 0.72, T, 0.5)
     x0, theta_d = np.array([0.3, -0.1, 0.02, 0.01]), 0.05
-    # step the sampled plant at 10 Hz by hand: (x, v, theta, q) with the attitude command held
+    # step the sampled plant at 10 Hz by hand: (x, v, theta, q) with the commanded angular
+    # acceleration held; x'' = g theta + c alpha (the canted engines), theta'' = b alpha
     x = x0.copy()
     for _ in range(5):
         acc = kp * (theta_d - x[2]) - kd * x[3]
         th, q = x[2], x[3]
-        x = np.array([x[0] + x[1] * T + 3.711 * (th * T**2 / 2 + q * T**3 / 6 + acc * T**4 / 24),
-                      x[1] + 3.711 * (th * T + q * T**2 / 2 + acc * T**3 / 6),
-                      th + q * T + acc * T**2 / 2, q + acc * T])
+        x = np.array([x[0] + x[1] * T + g * (th * T**2 / 2 + q * T**3 / 6 + b * acc * T**4 / 24) + c * acc * T**2 / 2,
+                      x[1] + g * (th * T + q * T**2 / 2 + b * acc * T**3 / 6) + c * acc * T,
+                      th + q * T + b * acc * T**2 / 2, q + b * acc * T])
     np.testing.assert_allclose(loop.A @ x0 + loop.B[:, 0] * theta_d, x, atol=1e-12)
+    np.testing.assert_allclose(loop.K, [[0.16 / (1.2 * g), 0.72 / (1.2 * g), 0.0, 0.0]], rtol=1e-15)
 
 
 def test_margins_predict_what_the_simulator_does():
     rows = []
     for kp_xy in (0.16, 1.0):
         p = RunParams(controller="linear", kp_xy=kp_xy)
-        rows.append({"run_id": f"k{kp_xy}", **{c: getattr(p, c, None) for c in PLANT_COLUMNS},
-                     "inertia_scale_xx": 1.0, "inertia_scale_yy": 1.0, "inertia_scale_zz": 1.0,
-                     "status": simulate(p).status})
+        rows.append({"run_id": f"k{kp_xy}", **parameter_values(p), "status": simulate(p).status})
     runs = pd.DataFrame(rows)
     m = margins_table(runs, jobs=1)
     stable = m.groupby("run_id")["stable"].all()
@@ -101,7 +107,7 @@ def test_disk_margin_grid_finds_the_sharp_peak_of_a_lightly_damped_loop():
     """A loop with PM ~ 0.1 deg: its |S| peak is narrower than any coarse grid step."""
     import control
 
-    loop = run_loops({**NOMINAL, "kp_xy": 0.491, "kd_xy": 1.248, "mass_scale": 1.0})["x"]
+    loop = run_loops({**NOMINAL, "kp_xy": 0.6, "kd_xy": 1.4})["x"]
     m = loop_margins(loop)
     assert m["stable"] and m["pm_deg"] < 5.0
     L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)

@@ -4,8 +4,8 @@ The controllers act on the filter's estimate, so each loop's state gains the
 estimate: the filter runs at the attitude rate with its steady-state gain
 (scipy's discrete Riccati solution), its measurement variances those of the
 run's noise levels on the nominal trajectory's signals, and its inputs the
-commanded accelerations (the held command itself for the vertical loop, g times
-the estimated tilt for the lateral ones). Broken at the plant input as the raw
+commanded accelerations (the held command itself for the vertical loop, u1 / m_nom
+times the estimated tilt for the lateral ones). Broken at the plant input as the raw
 loops are (``loops.py``); with exact sensors the gain is the identity and each
 loop is the raw loop.
 """
@@ -17,7 +17,8 @@ import math
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from analysis.margins.loops import Loop, double_integrator, with_integral, zoh
+from analysis.margins.hover import LateralPlant, lateral_plant
+from analysis.margins.loops import Loop, double_integrator, sampled_lateral, with_integral
 from analysis.margins.loops import lateral as raw_lateral
 
 
@@ -112,20 +113,17 @@ def vertical(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, 
     return Loop(A2, B2, outer.K, T_outer)
 
 
-def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: float, kp_xy: float,
-            kd_xy: float, gravity: float, T_inner: float, T_outer: float, Kf_position: np.ndarray,
-            Kf_angle: np.ndarray, ki_xy: float = 0.0) -> Loop:
+def lateral(plant: LateralPlant, kp_att: float, kd_att: float, kp_xy: float, kd_xy: float, T_inner: float,
+            T_outer: float, Kf_position: np.ndarray, Kf_angle: np.ndarray, ki_xy: float = 0.0) -> Loop:
     """Lateral position at T_outer on its filtered estimate, in series with the attitude loop on
-    its own filtered estimate at T_inner; the position filter's input is g times the estimated
-    tilt. State (x, v, angle, rate, x^, v^, angle^, rate^[, I]), lifted as ``loops.lateral``; an
-    estimate of exact sensors is its state, and leaves the loop (all of them: the raw loop). Its
-    lifted transfer has nearly cancelling pole-zero pairs (``Loop.cancelling``)."""
+    its own filtered estimate at T_inner; the position filter's input is u1 / m_nom times the
+    estimated tilt (it knows nothing of the canted engines' force). State (x, v, angle, rate, x^,
+    v^, angle^, rate^[, I]), lifted as ``loops.lateral``; an estimate of exact sensors is its
+    state, and leaves the loop (all of them: the raw loop). Its lifted transfer has nearly
+    cancelling pole-zero pairs (``Loop.cancelling``)."""
     if exact(Kf_position) and exact(Kf_angle):
-        return raw_lateral(attitude_gain, accel_per_rad, kp_att, kd_att, kp_xy, kd_xy, gravity, T_inner, T_outer,
-                           ki_xy)
-    Ac = np.zeros((4, 4))
-    Ac[0, 1], Ac[1, 2], Ac[2, 3] = 1.0, accel_per_rad, 1.0
-    Ad, Bd = zoh(Ac, np.array([[0.0], [0.0], [0.0], [attitude_gain]]), T_inner)
+        return raw_lateral(plant, kp_att, kd_att, kp_xy, kd_xy, T_inner, T_outer, ki_xy)
+    Ad, Bd = sampled_lateral(plant, T_inner)
     F, G, _ = white_acceleration(T_inner, 0.0)
     I = np.eye(2)
     alpha = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -kp_att, -kd_att]])  # commanded alpha, less kp theta_d
@@ -133,19 +131,20 @@ def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: f
     M = np.zeros((8, 8))
     M[0:4] = phys
     M[4:6] = (Kf_position @ phys[0:2]) + np.hstack([np.zeros((2, 4)), (I - Kf_position) @ F, np.zeros((2, 2))])
-    M[4:6, 6:7] += (I - Kf_position) @ G * gravity
+    M[4:6, 6:7] += (I - Kf_position) @ G * plant.filter_accel
     M[6:8] = (Kf_angle @ phys[2:4]) + np.hstack([np.zeros((2, 6)), (I - Kf_angle) @ F]) + (I - Kf_angle) @ G @ alpha
     N = np.zeros((8, 1))
     N[0:4] = Bd * kp_att
     N[4:6] = Kf_position @ N[0:2]
     N[6:8] = Kf_angle @ N[2:4] + (I - Kf_angle) @ G * kp_att
-    K = np.array([[0.0, 0.0, 0.0, 0.0, kp_xy / gravity, kd_xy / gravity, 0.0, 0.0]])
+    tilt = plant.tilt_per_accel
+    K = np.array([[0.0, 0.0, 0.0, 0.0, kp_xy * tilt, kd_xy * tilt, 0.0, 0.0]])
     M, N, K, index = without_copies(M, N, K, [exact(Kf_position), exact(Kf_angle)])
     n = int(round(T_outer / T_inner))
     A2 = np.linalg.matrix_power(M, n)
     B2 = sum(np.linalg.matrix_power(M, j) @ N for j in range(n))
     if ki_xy > 0:
-        return with_integral(A2, B2, K, ki_xy, T_outer, 1.0 / gravity, index=index, cancelling=True)
+        return with_integral(A2, B2, K, ki_xy, T_outer, tilt, index=index, cancelling=True)
     return Loop(A2, B2, K, T_outer, cancelling=True)
 
 
@@ -174,7 +173,6 @@ def filtered_loops(p: dict) -> dict[str, Loop]:
     j_ratio = [1.0 / p["inertia_scale_xx"], 1.0 / p["inertia_scale_yy"], 1.0 / p["inertia_scale_zz"]]
     m_ratio = 1.0 / p["mass_scale"]
     T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]
-    g = p["gravity_m_s2"]
     r_pos, r_vel, r_ang, r_rate = nominal_variances(p)
     K_pos = steady_gain(T_att, p["kalman_accel_m_s2"], r_pos, r_vel)
     K_ang = steady_gain(T_att, p["kalman_ang_accel_rad_s2"], r_ang, r_rate)
@@ -184,8 +182,6 @@ def filtered_loops(p: dict) -> dict[str, Loop]:
         "pitch": attitude(j_ratio[1], p["kp_att"], p["kd_att"], T_att, K_ang),
         "yaw": attitude(j_ratio[2], p["kp_yaw"], p["kd_yaw"], T_att, K_ang),
         "z": vertical(m_ratio, p["kp_z"], p["kd_z"], T_att, T_pos, K_pos, ki_z),
-        "x": lateral(j_ratio[1], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos,
-                     K_pos, K_ang, ki_xy),
-        "y": lateral(j_ratio[0], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos,
-                     K_pos, K_ang, ki_xy),
+        **{axis: lateral(lateral_plant(p, axis), p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], T_att, T_pos,
+                         K_pos, K_ang, ki_xy) for axis in ("x", "y")},
     }

@@ -1,4 +1,4 @@
-"""The choices both margin paths share: the gain-margin scan's ceiling and the disk-margin grid."""
+"""The choices both margin paths share: the gain-margin scan's range and steps, and the disk-margin grid."""
 
 from __future__ import annotations
 
@@ -7,6 +7,9 @@ import math
 import numpy as np
 
 GAIN_CEILING = 1e4  # above this factor the gain margin is reported as inf
+GAIN_FLOOR = 1e-3  # below this factor no lower gain margin is looked for (-60 dB)
+SCAN_POINTS = 24  # the gain margins' geometric scan from 1 to the ceiling or the floor (ratio < 1.5)
+BISECTIONS = 30  # then bisection: the scan's ratio shrinks below 1 + 1e-9
 DISK_GRID = 32  # coarse disk-margin grid (log-spaced, up to pi/T), refined by DISK_REFINE
 DISK_REFINE = 12  # points between the grid's neighbours of its worst frequency
 CROSSOVER_SEEDS = (0.9, 0.95, 0.98, 0.995, 1.0, 1.005, 1.02, 1.05, 1.1)  # grid points about w_gc, w_pc

@@ -3,9 +3,10 @@
 Each loop is ``Loop(A, B, K, T)``: the plant sampled with a zero-order hold,
 x+ = A x + B u, and the static feedback u = -K x of the controller. The loop
 transfer at the plant input is L(z) = K (zI - A)^-1 B and the closed loop is
-A - B K. About hover the three controllers linearise to the same loops
-(e_R ~ angle error, w x Jw is second order), so the loops depend on the true
-plant, the nominal model, the gains and the rates only.
+A - B K. About hover the three controllers linearise to the same attitude and
+vertical loops (e_R ~ angle error, w x Jw is second order); the lateral loops
+differ by law in the tilt a commanded acceleration asks for, and carry the
+canted engines' lateral force (``hover.py``).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm
+
+from analysis.margins.hover import LateralPlant, lateral_plant
 
 LOOPS = ("roll", "pitch", "yaw", "z", "x", "y")
 
@@ -67,27 +70,35 @@ def double_integrator(gain: float, kp: float, kd: float, T: float, ki: float = 0
     return with_integral(A, B, K, ki, T) if ki > 0 else Loop(A, B, K, T)
 
 
-def lateral(attitude_gain: float, accel_per_rad: float, kp_att: float, kd_att: float,
-            kp_xy: float, kd_xy: float, gravity: float, T_inner: float, T_outer: float, ki_xy: float = 0.0) -> Loop:
+def sampled_lateral(plant: LateralPlant, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """(x, v, angle, rate) of one lateral axis sampled every T with the commanded angular
+    acceleration held: x'' = g angle + cant alpha, angle'' = attitude_gain alpha."""
+    Ac = np.zeros((4, 4))
+    Ac[0, 1], Ac[1, 2], Ac[2, 3] = 1.0, plant.gravity, 1.0
+    Bc = np.array([[0.0], [plant.cant], [0.0], [plant.attitude_gain]])
+    return zoh(Ac, Bc, T)
+
+
+def lateral(plant: LateralPlant, kp_att: float, kd_att: float, kp_xy: float, kd_xy: float, T_inner: float,
+            T_outer: float, ki_xy: float = 0.0) -> Loop:
     """Lateral position at the outer rate, in series with the closed inner attitude loop.
 
     The state (x, v, angle, rate) is sampled at the inner rate with the attitude command held;
     the inner PD closes it, and holding the angle target for T_outer / T_inner inner samples
-    lifts it exactly: A2 = A^n, B2 = sum_{j<n} A^j B. The outer PD commands angle = acc / g.
+    lifts it exactly: A2 = A^n, B2 = sum_{j<n} A^j B. The outer PD commands the angle
+    ``plant.tilt_per_accel`` times its acceleration.
     """
-    Ac = np.zeros((4, 4))
-    Ac[0, 1], Ac[1, 2], Ac[2, 3] = 1.0, accel_per_rad, 1.0
-    Bc = np.array([[0.0], [0.0], [0.0], [attitude_gain]])
-    Ad, Bd = zoh(Ac, Bc, T_inner)
+    Ad, Bd = sampled_lateral(plant, T_inner)
     K_inner = np.array([[0.0, 0.0, kp_att, kd_att]])
     A_in = Ad - Bd @ K_inner
     B_in = Bd * kp_att  # angle target -> attitude command
     n = int(round(T_outer / T_inner))
     A2 = np.linalg.matrix_power(A_in, n)
     B2 = sum(np.linalg.matrix_power(A_in, j) @ B_in for j in range(n))
-    K_outer = np.array([[kp_xy / gravity, kd_xy / gravity, 0.0, 0.0]])
+    tilt = plant.tilt_per_accel
+    K_outer = np.array([[kp_xy * tilt, kd_xy * tilt, 0.0, 0.0]])
     if ki_xy > 0:
-        return with_integral(A2, B2, K_outer, ki_xy, T_outer, 1.0 / gravity)
+        return with_integral(A2, B2, K_outer, ki_xy, T_outer, tilt)
     return Loop(A2, B2, K_outer, T_outer)
 
 
@@ -101,15 +112,12 @@ def run_loops(p: dict[str, float]) -> dict[str, Loop]:
     j_ratio = [1.0 / p["inertia_scale_xx"], 1.0 / p["inertia_scale_yy"], 1.0 / p["inertia_scale_zz"]]
     m_ratio = 1.0 / p["mass_scale"]
     T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]
-    g = p["gravity_m_s2"]
     return {
         "roll": double_integrator(j_ratio[0], p["kp_att"], p["kd_att"], T_att),
         "pitch": double_integrator(j_ratio[1], p["kp_att"], p["kd_att"], T_att),
         "yaw": double_integrator(j_ratio[2], p["kp_yaw"], p["kd_yaw"], T_att),
         "z": double_integrator(m_ratio, p["kp_z"], p["kd_z"], T_pos, p.get("ki_z", 0.0)),
-        # x moves with pitch (x'' = g theta), y with roll (y'' = -g phi, phi_d = -y''/g): same loop
-        "x": lateral(j_ratio[1], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos,
-                     p.get("ki_xy", 0.0)),
-        "y": lateral(j_ratio[0], m_ratio * g, p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], g, T_att, T_pos,
-                     p.get("ki_xy", 0.0)),
+        # x moves with pitch, y with roll (y'' = -g phi, phi_d = -y''/g): the same loop (hover.py)
+        **{axis: lateral(lateral_plant(p, axis), p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], T_att, T_pos,
+                         p.get("ki_xy", 0.0)) for axis in ("x", "y")},
     }

@@ -56,18 +56,17 @@ class Filter:
 
 
 def test_the_attitude_loop_with_the_filter_is_the_flight_of_the_compiled_filter():
-    """The plant gets the command plus a disturbance d, the filter the command alone: the loop's
-    A and B must each be right, s+ = (A - B K) s + B d."""
+    """The loop is broken at the command, which the plant and the filter both get: with a
+    disturbance d added to it, s+ = (A - B K) s + B d checks A and B each."""
     gain, kp, kd, q, r = 1 / 1.1, 4.0, 3.6, 0.1, (4e-4, 1e-5)
     loop = attitude(gain, kp, kd, T_ATT, steady_gain(T_ATT, q, *r))
     x, est = np.array([0.1, -0.05]), np.array([0.08, 0.0])
     filt, d = Filter(3, q, r, est), np.random.default_rng(1).normal(size=30)
     s = np.concatenate([x, est])
     for k in range(30):
-        c = -(kp * est[0] + kd * est[1])
-        u = c + d[k]
+        u = -(kp * est[0] + kd * est[1]) + d[k]
         x = np.array([x[0] + T_ATT * x[1] + gain * u * T_ATT ** 2 / 2, x[1] + gain * u * T_ATT])
-        est = filt.fold(x, c)
+        est = filt.fold(x, u)
         s = loop.closed() @ s + loop.B[:, 0] * d[k]
         np.testing.assert_allclose(s, np.concatenate([x, est]), atol=1e-12)
 
@@ -81,11 +80,10 @@ def test_the_vertical_loop_with_the_filter_is_the_flight_of_the_compiled_filter(
     s = np.concatenate([x, est, [integral] if ki else []])
     for k in range(12):  # position updates
         integral -= T_POS * est[0]  # the error is -z at regulation (MODEL.md, integral action)
-        c = -(kp * est[0] + kd * est[1]) + ki * integral
-        u = c + d[k]  # what the plant gets; the filter is fed the command
+        u = -(kp * est[0] + kd * est[1]) + ki * integral + d[k]  # the command, for the plant and the filter
         for _ in range(5):  # attitude updates: the filter folds each, the command is held
             x = np.array([x[0] + T_ATT * x[1] + gain * u * T_ATT ** 2 / 2, x[1] + gain * u * T_ATT])
-            est = filt.fold(x, c)
+            est = filt.fold(x, u)
         s = loop.closed() @ s + loop.B[:, 0] * d[k]
         np.testing.assert_allclose(s, np.concatenate([x, est, [integral] if ki else []]), atol=1e-11)
 
@@ -153,11 +151,12 @@ def test_filtered_margins_agree_with_python_controls_own_frequency_response(snr,
         assert loop_margins(near_exact[name])["pm_deg"] == pytest.approx(loop_margins(loop)["pm_deg"], abs=0.05), name
 
 
-def test_the_filter_costs_the_vertical_loop_phase_at_20_db():
-    """Lag: the estimate trails the state. (Much lower SNRs give the margins back: the estimate
-    then follows the filter's own command, and the loop through the plant is all but opened.)"""
+def test_the_filters_lag_costs_the_vertical_loop_gain_margin_at_20_db():
+    """The estimate trails the state: the loop, broken at the command that the plant and the
+    filter both get, tolerates less gain."""
     raw = loop_margins(run_loops(NOMINAL)["z"])
     at = {snr: loop_margins(run_loops({**NOMINAL, "estimator": "kalman", "sensor_snr_db": snr})["z"])
           for snr in (100.0, 20.0)}
-    assert at[100.0]["pm_deg"] == pytest.approx(raw["pm_deg"], abs=0.05)  # near-exact sensors: the raw loop
-    assert at[20.0]["pm_deg"] < raw["pm_deg"] - 2.0 and at[20.0]["stable"]
+    assert at[100.0]["gm_db"] == pytest.approx(raw["gm_db"], abs=1e-3)  # near-exact sensors: the raw loop
+    assert at[100.0]["pm_deg"] == pytest.approx(raw["pm_deg"], abs=0.05)
+    assert at[20.0]["gm_db"] < raw["gm_db"] - 0.5 and at[20.0]["stable"]

@@ -72,45 +72,41 @@ def nominal_variances(p: dict) -> tuple[float, float, float, float]:
 
 
 def attitude(gain: float, kp: float, kd: float, T: float, Kf: np.ndarray) -> Loop:
-    """Angle and rate of gain / s^2 under PD on the filtered (angle, rate); state (x, x^). Exact
-    sensors (K = I) make the estimate the state: the raw loop."""
-    if exact(Kf):
-        return double_integrator(gain, kp, kd, T)
-    F, G, _ = white_acceleration(T, 0.0)
-    K = np.array([[kp, kd]])
-    I = np.eye(2)
-    A = np.block([[F, np.zeros((2, 2))], [Kf @ F, (I - Kf) @ (F - G @ K)]])
-    B = np.vstack([gain * G, Kf @ (gain * G)])
-    return Loop(A, B, np.hstack([np.zeros((1, 2)), K]), T)
+    """Angle and rate of gain / s^2 under PD on the filtered (angle, rate), the filter's input
+    the commanded angular acceleration; state (x, x^). Exact sensors give the raw loop."""
+    return axis(gain, kp, kd, T, T, Kf)
 
 
 def vertical(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, Kf: np.ndarray,
              ki: float = 0.0) -> Loop:
-    """Altitude under PD (PID) at T_outer on the estimate of a filter at T_inner, whose input is
-    the held command; lifted exactly to T_outer. State (z, w, z^, w^[, I]); the raw loop when the
-    sensors are exact."""
+    """Altitude under PD (PID) at T_outer on the estimate of a filter at T_inner, the filter's
+    input the held command; state (z, w, z^, w^[, I]). Exact sensors give the raw loop."""
+    return axis(gain, kp, kd, T_inner, T_outer, Kf, ki)
+
+
+def axis(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, Kf: np.ndarray,
+         ki: float = 0.0) -> Loop:
+    """A value and its rate, gain / s^2, under PD (PID) at T_outer on the estimate of a filter at
+    T_inner whose input is the command held over the outer period; lifted exactly to T_outer.
+
+    Broken at the command, which the plant and the filter both get: scaling the loop is then
+    scaling the controller's gains, the test MODEL.md sets the margins (the lateral loops break
+    at their tilt command, which reaches both the attitude loop and its filter, alike). The
+    filter's modes nearly cancel in the transfer (``Loop.cancelling``).
+    """
     if exact(Kf):
         return double_integrator(gain, kp, kd, T_outer, ki)
     F, G, _ = white_acceleration(T_inner, 0.0)
     I = np.eye(2)
-    # inner state (z, w, z^, w^, c): c the held command, input u the acceleration the plant gets
-    M = np.zeros((5, 5))
-    M[0:2, 0:2] = F
-    M[2:4, 0:2], M[2:4, 2:4], M[2:4, 4:5] = Kf @ F, (I - Kf) @ F, (I - Kf) @ G
-    M[4, 4] = 1.0
-    N = np.vstack([gain * G, Kf @ (gain * G), [[0.0]]])
-    outer = with_integral(np.eye(4), np.zeros((4, 1)), np.array([[0.0, 0.0, kp, kd]]), ki, T_outer, index=2) \
-        if ki > 0 else Loop(np.eye(4), np.zeros((4, 1)), np.array([[0.0, 0.0, kp, kd]]), T_outer)
-    # (the outer loop's A is a placeholder: its first four rows are the lifted map below)
-    n_s = len(outer.A)
-    E = np.vstack([np.eye(4, n_s), -outer.K])  # outer state -> inner state, with c = -K s
+    M = np.block([[F, np.zeros((2, 2))], [Kf @ F, (I - Kf) @ F]])  # (x, x^) over one filter period
+    N = np.vstack([gain * G, Kf @ (gain * G) + (I - Kf) @ G])  # the command: the plant's and the filter's
     n = int(round(T_outer / T_inner))
-    Mn = np.linalg.matrix_power(M, n)
-    A2 = outer.A.copy()
-    A2[:4, :] = Mn[:4] @ E
-    B2 = np.zeros((n_s, 1))
-    B2[:4] = sum(np.linalg.matrix_power(M, j) @ N for j in range(n))[:4]
-    return Loop(A2, B2, outer.K, T_outer)
+    A2 = np.linalg.matrix_power(M, n)
+    B2 = sum(np.linalg.matrix_power(M, j) @ N for j in range(n))
+    K = np.array([[0.0, 0.0, kp, kd]])
+    if ki > 0:
+        return with_integral(A2, B2, K, ki, T_outer, index=2, cancelling=True)
+    return Loop(A2, B2, K, T_outer, cancelling=True)
 
 
 def lateral(plant: LateralPlant, kp_att: float, kd_att: float, kp_xy: float, kd_xy: float, T_inner: float,

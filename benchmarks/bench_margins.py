@@ -26,7 +26,7 @@ import numpy as np
 from scipy import signal
 
 from analysis.margins.loops import run_loops
-from analysis.margins.table import PLANT_COLUMNS
+from analysis.margins.table import ENGINE_COLUMNS, PLANT_COLUMNS
 from analysis.store import load
 
 SPEC = """
@@ -53,7 +53,7 @@ def pipeline(*args: str) -> float:
 
 def floor_seconds(store: Path) -> tuple[float, int]:
     """Seconds of one bare ``stability_margins`` call per loop of the store's plants, and the loops."""
-    plants = load(store)[PLANT_COLUMNS].drop_duplicates().to_dict("records")
+    plants = load(store)[PLANT_COLUMNS + ENGINE_COLUMNS].drop_duplicates().to_dict("records")
     tfs = []
     for p in plants:
         for loop in run_loops(p).values():

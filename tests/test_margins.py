@@ -1,18 +1,21 @@
 """Stability margins against hand-derived values, the library pitfall, and the simulator."""
 
 import math
+import warnings
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from scipy import signal
 
 from analysis.margins.compute import loop_margins
-from analysis.margins.hover import LateralPlant
+from analysis.margins.hover import LateralPlant, cant_force, lateral_plant
 from analysis.margins.loops import double_integrator, lateral, run_loops
 from analysis.margins.table import margins_table
-from pipeline.sim import RunParams, simulate
+from pipeline.sim import ParamError, RunParams, simulate
 from pipeline.store.row import parameter_values
 
 
@@ -120,8 +123,8 @@ def assert_same_margins(fast: dict, lib: dict, where: str) -> None:
     assert fast["stable"] == lib["stable"], where
     # the delay margin is PM / w_gc: PM's 0.1 deg over w_gc (two crossovers a hair apart may swap)
     delay_tol = math.radians(0.1) / lib["wgc_rad_s"] if math.isfinite(lib["wgc_rad_s"]) else 1e-4
-    for col, tol in (("gm_db", 0.01), ("pm_deg", 0.1), ("wgc_rad_s", 1e-6), ("wpc_rad_s", 1e-6),
-                     ("delay_margin_s", delay_tol), ("disk_margin", 1e-6)):
+    for col, tol in (("gm_db", 0.01), ("gm_low_db", 0.01), ("pm_deg", 0.1), ("wgc_rad_s", 1e-6),
+                     ("wpc_rad_s", 1e-6), ("delay_margin_s", delay_tol), ("disk_margin", 1e-6)):
         a, b = fast[col], lib[col]
         if math.isnan(b) or math.isinf(b):
             assert a == b or (math.isnan(a) and math.isnan(b)), (where, col, a, b)
@@ -132,6 +135,26 @@ def assert_same_margins(fast: dict, lib: dict, where: str) -> None:
         assert a == pytest.approx(b, abs=0.01), (where, "gm_db_control", a, b)
     else:  # the library's documented pitfall (a round-off gain at z = 1, or inf): the pitfall here too
         assert a == math.inf or a < -100, (where, "gm_db_control", a, b)
+
+
+def closed_loop_stable(loop, gain: float) -> bool:
+    """python-control's verdict: every pole of the loop, scaled by ``gain``, under unit negative
+    feedback (control.feedback) inside the unit circle."""
+    import control
+
+    L = control.ss(loop.A, loop.B, gain * loop.K, 0, dt=loop.T)
+    return bool(np.all(np.abs(control.poles(control.feedback(L, 1))) < 1.0))
+
+
+def assert_gain_margins_are_python_controls_edges(m: dict, loop, where: str) -> None:
+    """gm_db and gm_low_db where python-control's closed loop changes stability: just inside each
+    margin (toward gain 1) it is as stable as at gain 1, just outside it is not."""
+    assert closed_loop_stable(loop, 1.0) == m["stable"], where
+    for col in ("gm_db", "gm_low_db"):
+        if math.isfinite(m[col]):
+            factor, out = 10.0 ** (m[col] / 20.0), 1e-6 * math.copysign(1.0, m[col])
+            assert closed_loop_stable(loop, factor * (1.0 - out)) == m["stable"], (where, col)
+            assert closed_loop_stable(loop, factor * (1.0 + out)) != m["stable"], (where, col)
 
 
 def test_batched_margins_agree_with_python_control_over_the_gain_grid():
@@ -147,18 +170,109 @@ def test_batched_margins_agree_with_python_control_over_the_gain_grid():
     assert any(stable) and not all(stable)
     for (i, name, loop), m in zip(loops, fast):
         assert_same_margins(m, loop_margins(loop), f"plant {i} {name}")
+        assert_gain_margins_are_python_controls_edges(m, loop, f"plant {i} {name}")
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
-       st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0), st.floats(0.5, 3.0),
-       st.sampled_from([0.0, 0.01, 0.05]), st.sampled_from([0.0, 0.05, 0.3]))
-def test_batched_margins_agree_with_python_control_on_drawn_plants(m, jx, jy, jz, kp_xy, kd_xy, kp_z, kd_z,
+@given(st.sampled_from(["linear", "geometric", "weighted_geometric"]), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
+       st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0),
+       st.floats(0.5, 3.0), st.sampled_from([0.0, 0.01, 0.05]), st.sampled_from([0.0, 0.05, 0.3]))
+def test_batched_margins_agree_with_python_control_on_drawn_plants(law, m, jx, jy, jz, kp_xy, kd_xy, kp_z, kd_z,
                                                                    ki_xy, ki_z):
     from analysis.margins.batched import many_margins
 
-    p = {**NOMINAL, "mass_scale": m, "inertia_scale_xx": jx, "inertia_scale_yy": jy, "inertia_scale_zz": jz,
-         "kp_xy": kp_xy, "kd_xy": kd_xy, "kp_z": kp_z, "kd_z": kd_z, "ki_xy": ki_xy, "ki_z": ki_z}
+    try:
+        p = plant(controller=law, mass_scale=m, inertia_scale=(jx, jy, jz), kp_xy=kp_xy, kd_xy=kd_xy, kp_z=kp_z,
+                  kd_z=kd_z, ki_xy=ki_xy, ki_z=ki_z)
+    except ParamError:
+        assume(False)  # not a rigid body (the triangle inequality): no run has it
     loops = run_loops(p)
     for (name, loop), fast in zip(loops.items(), many_margins(list(loops.values()))):
         assert_same_margins(fast, loop_margins(loop), name)
+        assert_gain_margins_are_python_controls_edges(fast, loop, name)
+
+
+@pytest.mark.parametrize("snr,ki", [(40.0, 0.0), (20.0, 0.2)])
+def test_the_margins_of_filtered_loops_are_python_controls(snr, ki):
+    """Every loop of runs that fly the Kalman filter, off nominal: the stored path (many_margins)
+    gives python-control's phase margin on the loop's own state space and its closed loop's edges."""
+    import control
+    from analysis.margins.batched import many_margins
+
+    p = plant(controller="geometric", estimator="kalman", sensor_snr_db=snr, thruster_snr_db=snr, mass_scale=0.85,
+              inertia_scale=(1.2, 0.9, 1.1), ki_z=ki, ki_xy=ki / 10)
+    loops = run_loops(p)
+    for (name, loop), m in zip(loops.items(), many_margins(list(loops.values()))):
+        w = np.geomspace(1e-3, np.pi / loop.T, 6000, endpoint=False)
+        _, pm, _, _, wgc, _ = control.stability_margins(control.frd(control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T), w))
+        assert m["pm_deg"] == pytest.approx(pm, abs=0.01) and m["wgc_rad_s"] == pytest.approx(wgc, rel=1e-3), name
+        assert_gain_margins_are_python_controls_edges(m, loop, name)
+    assert math.isfinite(loop_margins(loops["z"])["gm_low_db"]) == (ki > 0)
+
+
+@pytest.mark.parametrize("ki_z, ki_xy", [(0.2, 0.0), (0.6, 0.0), (0.0, 0.05), (0.0, 0.1)])
+def test_gm_low_db_of_an_integral_loop_is_where_a_scan_below_gain_1_loses_stability(ki_z, ki_xy):
+    """An independent scan of python-control's closed loop (control.feedback) down from gain 1,
+    and python-control's own gain margins of the transfer (stability_margins, returnall): the
+    lower one is the factor below 1 at which the loop loses stability."""
+    import control
+
+    name = "z" if ki_z else "x"
+    loop = run_loops(plant(controller="linear", ki_z=ki_z, ki_xy=ki_xy))[name]
+    m = loop_margins(loop)
+    assert m["stable"] and m["gm_low_db"] < 0
+    grid = np.geomspace(1.0, 0.05, 1500)  # 0.017 dB apart
+    unstable = next(g for g in grid if not closed_loop_stable(loop, g))
+    assert 20 * math.log10(unstable) <= m["gm_low_db"] < 20 * math.log10(unstable) + 0.02
+    num, den = signal.ss2tf(loop.A, loop.B, loop.K, np.zeros((1, 1)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gms = control.stability_margins(control.tf(num[0], den, dt=loop.T), returnall=True)[0]
+    assert min(abs(20 * math.log10(g) - m["gm_low_db"]) for g in gms if 0 < g < 1) < 1e-6
+
+
+def test_a_pd_loop_has_no_lower_gain_margin_and_a_small_one_fails_the_requirement():
+    for name, loop in run_loops(NOMINAL).items():
+        assert math.isnan(loop_margins(loop)["gm_low_db"]), name
+    rows = pd.DataFrame([{"run_id": str(ki), **plant(ki_z=ki)} for ki in (0.2, 0.6)])
+    z = margins_table(rows, jobs=1).set_index(["run_id", "loop"]).loc[[("0.2", "z"), ("0.6", "z")]]
+    assert (z["gm_db"] > 6).all() and (z["pm_deg"] > 30).all() and z["stable"].all()
+    assert z["gm_low_db"].iloc[0] < -6 < z["gm_low_db"].iloc[1]  # continuous-time estimate: ki / (kp kd)
+    assert list(z["meets_requirement"]) == [True, False]
+
+
+def test_the_canted_engines_push_sideways_0_206_newtons_per_newton_metre():
+    """MODEL.md's check value, from its engine formulas (tests/reference_model.py) and numpy's
+    pseudo-inverse; a geometry without cant makes no lateral force."""
+    from reference_model import msl_allocation
+
+    c = math.radians(20.0)
+    alpha = np.radians(45.0 + 90.0 * (np.arange(8) // 2))
+    directions = np.column_stack([-math.sin(c) * np.cos(alpha), -math.sin(c) * np.sin(alpha), np.full(8, math.cos(c))])
+    force = directions.T @ np.linalg.pinv(msl_allocation())  # body force per (u1, M1, M2, M3)
+    k_roll, k_pitch = cant_force(NOMINAL)
+    assert k_pitch == pytest.approx(force[0, 2], rel=1e-12) and k_roll == pytest.approx(-force[1, 1], rel=1e-12)
+    assert k_pitch == pytest.approx(0.206, abs=5e-4) and k_roll == pytest.approx(0.206, abs=5e-4)
+    assert cant_force(plant(engine_cant_deg=0.0)) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("mass", [0.8, 1.25])
+def test_only_the_geometric_laws_lateral_loops_carry_the_mass_ratio(mass):
+    """Without the canted engines' force (no cant), closed forms: the linear law commands tilt =
+    a / g and the trim thrust is m_true g, so its x loop does not move with the true mass; the
+    geometric laws command the direction of m_nom (a + g a3), so theirs gains 20 log10 of it."""
+    def gm(law: str, m: float) -> float:
+        return loop_margins(run_loops(plant(controller=law, mass_scale=m, engine_cant_deg=0.0))["x"])["gm_db"]
+
+    assert gm("linear", mass) == pytest.approx(gm("linear", 1.0), abs=1e-9)
+    for law in ("geometric", "weighted_geometric"):
+        assert gm(law, mass) == pytest.approx(gm("linear", 1.0) + 20 * math.log10(mass), abs=1e-9)
+
+
+def test_the_canted_engines_force_leads_the_lateral_loop():
+    """The moment that tilts the vehicle also pushes it the way the tilt will: more margin than the
+    same loop without it (the 0.8 dB the flown vehicle had over the loop that left it out)."""
+    with_cant = loop_margins(run_loops(NOMINAL)["x"])
+    without = loop_margins(lateral(replace(lateral_plant(NOMINAL, "x"), cant=0.0), 4.0, 3.6, 0.16, 0.72, 0.1, 0.5))
+    assert with_cant["gm_db"] - without["gm_db"] == pytest.approx(0.77, abs=0.01)
+    assert with_cant["pm_deg"] > without["pm_deg"]

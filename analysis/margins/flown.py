@@ -199,13 +199,14 @@ def narrowed(edge: Edge | None, grid: np.ndarray, verdicts: list[Verdict]) -> Ed
     return Edge(float(grid[first - 1]) if first > 0 else old.stable_db, float(grid[first]), verdicts[first].why)
 
 
-def flown_edges(plants: list[RunParams], jobs: int = 2) -> list[dict[str, Edge]]:
-    """The flown edge of every gain group of every plant (its test hover), in ``jobs`` threads."""
+def flown_edges(plants: list[RunParams], jobs: int = 2, groups: tuple[GainGroup, ...] = GROUPS
+                ) -> list[dict[str, Edge]]:
+    """The flown edge of each gain group of every plant (its test hover), in ``jobs`` threads."""
     from joblib import Parallel, delayed
 
     from pipeline.execute.runner import backend_config
 
-    keys = [(i, group) for i in range(len(plants)) for group in GROUPS]
+    keys = [(i, group) for i in range(len(plants)) for group in groups]
     base = [hover_flight(p) for p in plants]
     edges: dict[tuple[int, GainGroup], Edge | None] = {k: None for k in keys}
     refined = {k: 0 for k in keys}
@@ -219,4 +220,4 @@ def flown_edges(plants: list[RunParams], jobs: int = 2) -> list[dict[str, Edge]]
             for k, verdicts in zip(todo, done):
                 refined[k] += edges[k] is not None and edges[k].lost_db is not None
                 edges[k] = narrowed(edges[k], grids[k], verdicts)
-    return [{group.name: edges[(i, group)] for group in GROUPS} for i in range(len(plants))]
+    return [{group.name: edges[(i, group)] for group in groups} for i in range(len(plants))]

@@ -195,21 +195,24 @@ def margins_section(a: Analysis) -> list[str]:
     gm_min, pm_min = a.requirements.get("gm_db_min", 6.0), a.requirements.get("pm_deg_min", 30.0)
     per_loop = m.groupby("loop").agg(
         runs=("run_id", "size"), stable=("stable", "mean"), meets=("meets_requirement", "mean"),
-        gm_db_median=("gm_db", "median"), gm_db_min=("gm_db", "min"), pm_deg_median=("pm_deg", "median"),
+        gm_db_median=("gm_db", "median"), gm_db_min=("gm_db", "min"), gm_low_db_max=("gm_low_db", "max"),
+        pm_deg_median=("pm_deg", "median"),
         pm_deg_min=("pm_deg", "min"), disk_margin_median=("disk_margin", "median"),
         delay_margin_s_median=("delay_margin_s", "median"), gm_db_control_median=("gm_db_control", "median"),
     ).reset_index()
     lines = ["## Linearised stability margins", "",
-             f"Each run's loops (roll, pitch, yaw, z; x and y with the 10 Hz attitude loop lifted exactly to "
-             f"2 Hz), sampled with a zero-order hold and broken at the plant input. Requirement: stable, "
-             f"GM >= {gm_min:g} dB, PM >= {pm_min:g} deg. The gain margin reported (gm_db) is the gain factor "
-             "at which the closed loop's spectral radius reaches 1 (bisection); python-control's "
-             "`stability_margins` value is shown beside it (gm_db_control): for the loops whose phase "
-             "crosses -180 deg at the Nyquist frequency it returns ~1e-10, a known pitfall."
+             f"Each run's loops about hover (roll, pitch, yaw, z; x and y per law, with the canted engines' "
+             f"lateral force and the 10 Hz attitude loop lifted exactly to 2 Hz), sampled with a zero-order "
+             f"hold and broken at the plant input. Requirement: stable, GM >= {gm_min:g} dB, a lower gain "
+             f"margin (integral action) <= -{gm_min:g} dB where there is one, PM >= {pm_min:g} deg. The gain "
+             "margins reported (gm_db, and gm_low_db below gain 1) are the gain factors at which the closed "
+             "loop's spectral radius reaches 1 (bisection); python-control's `stability_margins` value is "
+             "shown beside it (gm_db_control): for the loops whose phase crosses -180 deg at the Nyquist "
+             "frequency it returns ~1e-10, a known pitfall. `pipeline check-margins` flies them to the edge."
              + (" The loops of runs with `estimator = kalman` carry the filter at its steady-state gain for the "
-                "run's noise levels on the nominal trajectory; the lateral loops' phase margins come from their "
-                "frequency response (their transfers have nearly cancelling pole-zero pairs). At low SNR the "
-                "margins grow again: the filter then follows its own command, which is not robustness."
+                "run's noise levels on the nominal trajectory, broken at the command that the plant and the "
+                "filter both get; their phase margins come from their frequency response (their transfers "
+                "have nearly cancelling pole-zero pairs)."
                 if "estimator" in a.runs and (a.runs["estimator"] == "kalman").any() else ""), "",
              md(per_loop), "",
              "### Margins against outcomes (phase-margin bands)", "", md(a.pm_bands), "",

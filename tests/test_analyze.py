@@ -18,8 +18,8 @@ def test_analyze_and_report_write_the_contracted_outputs(tiny_spec, tmp_path, ca
                                   "p_fail_hi"} <= set(summary.columns)
     assert list(summary["controller"]) == ["linear", "linear", "weighted_geometric", "weighted_geometric"]
     margins = pd.read_parquet(store / "analysis" / "margins.parquet")
-    assert {"run_id", "loop", "gm_db", "pm_deg", "wgc_rad_s", "wpc_rad_s", "delay_margin_s", "disk_margin",
-            "stable", "meets_requirement"} <= set(margins.columns)
+    assert {"run_id", "loop", "gm_db", "gm_low_db", "pm_deg", "wgc_rad_s", "wpc_rad_s", "delay_margin_s",
+            "disk_margin", "stable", "meets_requirement"} <= set(margins.columns)
     assert len(margins) == 16 * 6 and set(margins["run_id"]) == set(load(store)["run_id"])
     assert "loops meeting GM/PM requirements" in capsys.readouterr().out
 

@@ -87,8 +87,9 @@ def test_the_vertical_loop_with_integral_action_has_the_hand_derived_closed_loop
 def test_the_margins_of_loops_with_integral_action_agree_with_python_control():
     from test_margins import assert_same_margins
 
+    x = lateral_plant(NOMINAL, "x")
     loops = [loop for ki in (0.05, 0.2, 0.6) for loop in (
-        double_integrator(1.0, 0.64, 1.44, 0.5, ki), lateral(lateral_plant(NOMINAL, "x"), 4.0, 3.6, 0.16, 0.72, 0.1, 0.5, ki / 10))]
+        double_integrator(1.0, 0.64, 1.44, 0.5, ki), lateral(x, 4.0, 3.6, 0.16, 0.72, 0.1, 0.5, ki / 10))]
     for loop, fast in zip(loops, many_margins(loops)):
         assert_same_margins(fast, loop_margins(loop), str(loop.A.shape))
 

@@ -204,7 +204,8 @@ def test_the_margins_of_filtered_loops_are_python_controls(snr, ki):
     loops = run_loops(p)
     for (name, loop), m in zip(loops.items(), many_margins(list(loops.values()))):
         w = np.geomspace(1e-3, np.pi / loop.T, 6000, endpoint=False)
-        _, pm, _, _, wgc, _ = control.stability_margins(control.frd(control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T), w))
+        frd = control.frd(control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T), w)
+        _, pm, _, _, wgc, _ = control.stability_margins(frd)
         assert m["pm_deg"] == pytest.approx(pm, abs=0.01) and m["wgc_rad_s"] == pytest.approx(wgc, rel=1e-3), name
         assert_gain_margins_are_python_controls_edges(m, loop, name)
     assert math.isfinite(loop_margins(loops["z"])["gm_low_db"]) == (ki > 0)

@@ -28,7 +28,6 @@ from analysis.margins.grid import BISECTIONS, GAIN_CEILING, GAIN_FLOOR, SCAN_POI
 from analysis.margins.loops import Loop
 
 
-
 def stack(loops: list[Loop]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A, B K, K, T) of loops of one state size, stacked on a first axis."""
     A = np.array([l.A for l in loops])

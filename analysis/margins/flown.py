@@ -56,8 +56,7 @@ SCAN_ROUNDS = 3  # the scan reaches 0 to TOP_DB
 TOP_DB = STEP_DB * (POINTS * SCAN_ROUNDS - 1)  # 46 dB
 REFINE_ROUNDS = 2  # 2 dB / 9 / 9: the edge within +-0.012 dB
 SIGNALS = ("x", "y", "z", "phi", "theta", "psi")
-MODEL_SCAN = 93  # the model's edge: a 0.5 dB scan from 0 to TOP_DB,
-MODEL_BISECTIONS = 20  # then bisection to 1e-6 dB
+MODEL_BISECTIONS = 21  # the model's edge: the flights' scan, then bisection to 1e-6 dB
 
 
 @dataclass(frozen=True)
@@ -103,21 +102,15 @@ class Edge:
         return (self.stable_db + self.lost_db) / 2.0
 
 
-def scaled_row(row: dict, group: GainGroup, db: float) -> dict:
-    """A run's stored columns with the group's gains times 10^(db/20)."""
-    factor = 10.0 ** (db / 20.0)
-    return {**row, **{g: row[g] * factor for g in group.gains}}
-
-
-def model_edge(row: dict, group: GainGroup) -> float:
+def model_edge(p: RunParams, group: GainGroup) -> float:
     """The factor (dB) at which the model's six loops, the group's gains scaled, first lose
     stability: what the flown edge should be. For the lateral, vertical and yaw gains it is the
     least gm_db of the group's loops; the attitude gains also move the lateral loops, which then
     go first by a few hundredths of a dB. -inf when unstable at 0 dB, inf when stable to TOP_DB."""
     def stable(db: float) -> bool:
-        return all(stable_at(loop, 1.0) for loop in run_loops(scaled_row(row, group, db)).values())
+        return all(stable_at(loop, 1.0) for loop in run_loops(parameter_values(scaled(p, group, db))).values())
 
-    grid = np.linspace(0.0, TOP_DB, MODEL_SCAN)
+    grid = STEP_DB * np.arange(POINTS * SCAN_ROUNDS)  # the flights' scan
     first = next((i for i, db in enumerate(grid) if not stable(db)), None)
     if first is None or first == 0:
         return math.inf if first is None else -math.inf

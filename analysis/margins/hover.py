@@ -19,6 +19,7 @@ import numpy as np
 
 from pipeline.sim.engines import EngineSet, msl_engines
 
+
 @dataclass(frozen=True)
 class LateralPlant:
     """One lateral axis about hover (x with pitch, y with roll, the sign of roll turned so that

@@ -41,15 +41,14 @@ def edge_text(edge: Edge) -> str:
 def rows(run: Run, edges: dict[str, Edge]) -> list[dict]:
     """One row per gain group of a run: its loops' gm_db, the model's and the flown edge, and
     how far the flown edge lies from the least gm_db of the group's loops."""
-    row = parameter_values(run.params)
-    gm = {name: loop_margins(loop)["gm_db"] for name, loop in run_loops(row).items()}
+    gm = {name: loop_margins(loop)["gm_db"] for name, loop in run_loops(parameter_values(run.params)).items()}
     out = []
     for group in GROUPS:
         edge, worst = edges[group.name], min(gm[name] for name in group.loops)
         out.append({"run_id": run.run_id, "controller": run.params.controller,
                     "mass_scale": round(run.params.mass_scale, 3), "inertia_scale": inertia(run),
                     "gains": group.name, "gm_db": " ".join(f"{name} {gm[name]:.2f}" for name in group.loops),
-                    "model_db": model_edge(row, group), "flown_db": edge_text(edge),
+                    "model_db": model_edge(run.params, group), "flown_db": edge_text(edge),
                     "flown_minus_gm_db": edge.db - worst, "lost_by": edge.why, "edge_db": edge.db,
                     **{f"gm_db_{name}": gm[name] for name in group.loops}})
     return out

@@ -12,7 +12,7 @@ from analysis.store import case_columns, dispersed_columns, load, study
 from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
 from analysis.stats.drivers import drivers
-from analysis.stats.failure_drivers import by_quintile, failure_drivers
+from analysis.stats.failure_drivers import COLUMNS as DRIVER_COLUMNS, by_quintile, failure_drivers
 from analysis.stats.options import option_effects, paper_cases, snr_limits
 from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired
@@ -21,7 +21,7 @@ from analysis.stats.table1 import notes, table1
 from pipeline.expand.adaptive import progress, stored_rows
 from pipeline.expand.rare_event import in_failure_set
 from pipeline.expand.runs import cases as cases_of
-from pipeline.expand.stopping import case_states
+from pipeline.expand.stopping import case_states, design_figures, estimate
 from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.load import Spec, load_spec
 from pipeline.store.row import AXES
@@ -81,8 +81,12 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     cases = case_columns(doc)
     req = dict(doc.get("requirements", {}))
     summ = summary(runs, cases, req, doc.get("sweep"))
-    if spec.adaptive:
+    stops = stopping_table(spec, runs) if spec.stopping else pd.DataFrame()
+    sample = not (spec.adaptive or spec.sensitivity)  # their points are chosen, not drawn
+    if not sample:
         summ = not_a_sample(summ)
+    elif spec.stopping:
+        summ = sequential_summary(summ, runs, stops)
     marg = margins_table(runs, req.get("gm_db_min", 6.0), req.get("pm_deg_min", 30.0), jobs)
     controllers = doc.get("sweep", {}).get("controller")
     pairs = in_sweep_order(pd.concat([paired(runs, cases, "controller", m, controllers)
@@ -92,7 +96,8 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     dispersed = dispersed_columns(doc, runs)
     varied = dispersed + [c for c in cases if c in NUMERIC_SWEEPS]
     grid = {"kp_xy", "kd_xy"} <= set(cases)
-    fail = failure_drivers(runs, cases, dispersed, req)
+    fail = failure_drivers(runs, cases, dispersed, req, correlated_columns(spec)) if sample \
+        else pd.DataFrame(columns=[*cases, *DRIVER_COLUMNS])
     return Analysis(
         name=doc["study"]["name"], case_cols=cases, requirements=req, runs=runs, summary=summ,
         margins=marg, paired=pairs, table1=t1, table1_notes=notes(t1) if not t1.empty else [],
@@ -104,7 +109,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         quintiles=by_quintile(runs, fail["parameter"].iloc[0], req) if not fail.empty else pd.DataFrame(),
         sensitivity=sobol_indices(runs, cases, design_columns(spec), spec.replicates, spec.seed)
         if spec.sensitivity else pd.DataFrame(),
-        stopping=stopping_table(spec, runs) if spec.stopping else pd.DataFrame(),
+        stopping=stops,
         **adaptive_tables(spec, runs), dispersed=dispersed,
         options=option_effects(runs, summ, cases) if not spec.adaptive else pd.DataFrame(),
         snr_limits=snr_limits(summ, cases) if not spec.adaptive else pd.DataFrame(),
@@ -137,23 +142,66 @@ def adaptive_tables(spec: Spec, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
 
 
 def not_a_sample(summ: pd.DataFrame) -> pd.DataFrame:
-    """The summary of an adaptive design's runs: its counts and values, without the estimates that
-    would take its levels or search points for a random sample (rare_event.csv or worst_case.csv
-    has the estimate)."""
-    estimates = [c for c in summ if c.endswith(("_lo", "_hi", "_tol_95_95", "_mean", "_std"))
+    """The summary of a design's chosen points (levels, searches, Saltelli rows): their counts and
+    extremes, without the estimates that would take them for a random sample (rare_event.csv,
+    worst_case.csv or sensitivity.csv has the design's own), marked random = false."""
+    estimates = [c for c in summ if c.endswith(("_lo", "_hi", "_tol_95_95", "_mean", "_std", "_median", "_p95",
+                                                "_p99"))
                  or c in ("p_fail", "p_diverge", "success_lower_95") or c.startswith("claim_")]
-    return summ.assign(**{c: math.nan for c in estimates}, random_sample=False)
+    return summ.assign(**{c: math.nan for c in estimates}, random=False, random_sample=False)
+
+
+def correlated_columns(spec: Spec) -> dict[str, list[str]]:
+    """Each dispersed column's partners in the [[correlation]] copula (a per-axis vector's axes
+    named by their columns)."""
+    def cols(name: str) -> list[str]:
+        d = next(d for d in spec.dispersions if d.name == name)
+        return [f"{name}_{a}" for a in AXES] if d.name in VECTOR_FIELDS else [name]
+    out: dict[str, list[str]] = {}
+    for c in spec.correlations:
+        for a, b in ((c.a, c.b), (c.b, c.a)):
+            for col in cols(a):
+                out.setdefault(col, []).extend(cols(b))
+    return out
 
 
 def stopping_table(spec: Spec, runs: pd.DataFrame) -> pd.DataFrame:
-    """Per case of a [stopping] study: replicates judged, closed or not and why, the measures."""
+    """Per case of a [stopping] study: replicates judged, closed or not and why, the measures,
+    P(fail) with its interval (exact for the sequential design where it can be), and the design's
+    exact error rates and expected runs at the claimed reliability."""
     labels = {c.case_id: c.values for c in cases_of(spec)}
+    figures = design_figures(spec.stopping)
     rows = []
     for case_id, s in case_states(spec, runs).items():
-        rows.append({**labels[case_id], "replicates": s.judged, "closed": s.closed, "why": s.why,
+        e = estimate(spec.stopping, s)
+        rows.append({**labels[case_id], "case_id": case_id, "replicates": s.judged, "closed": s.closed,
+                     "why": s.why, "failures": s.failures, "p_fail": e.p_fail, "p_fail_lo": e.lo,
+                     "p_fail_hi": e.hi, "success_lower_95": e.success_lower_95, "interval": e.how,
                      "p_fail_halfwidth": s.p_fail_halfwidth,
-                     **{f"{m}_mean_halfwidth": hw for m, hw in s.mean_halfwidths.items()}, "claim": s.claim})
+                     **{f"{m}_mean_halfwidth": hw for m, hw in s.mean_halfwidths.items()}, "claim": s.claim,
+                     **figures})
     return pd.DataFrame(rows)
+
+
+def sequential_summary(summ: pd.DataFrame, runs: pd.DataFrame, stopping: pd.DataFrame) -> pd.DataFrame:
+    """The summary of a [stopping] study: P(fail)'s interval and the success bound from the
+    sequential design (stopping.csv), the fixed-n zero-failure claim left empty (the data chose n),
+    and a note on the t intervals, which are fixed-n intervals on that sample."""
+    by_case = stopping.set_index("case_id")
+    case_of_row = runs.groupby(summ_keys(summ, runs), sort=False, dropna=False)["case_id"].first()
+    out = summ.copy()
+    for i, key in enumerate(summ[summ_keys(summ, runs)].itertuples(index=False, name=None)):
+        st = by_case.loc[case_of_row.loc[key if len(key) > 1 else key[0]]]
+        out.loc[i, ["p_fail_lo", "p_fail_hi", "success_lower_95"]] = \
+            [st["p_fail_lo"], st["p_fail_hi"], st["success_lower_95"]]
+        out.loc[i, "interval_note"] = (f"P(fail) interval {st['interval']}; metric t intervals are fixed-n "
+                                       "intervals on a sample whose size the data chose")
+    return out.assign(**{c: math.nan for c in out if c.startswith("claim_")})
+
+
+def summ_keys(summ: pd.DataFrame, runs: pd.DataFrame) -> list[str]:
+    """The columns that name a summary row's case."""
+    return [c for c in summ.columns[:list(summ.columns).index("n")] if c in runs]
 
 
 def design_columns(spec: Spec) -> list[str]:

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from analysis.stats.failure_drivers import by_quintile, failure_drivers
+from analysis.stats.failure_drivers import by_quintile, failure_drivers, holm
 from analysis.stats.intervals import success_lower_bound, tolerance_bound
 from analysis.stats.sensitivity import sobol_indices
 from conftest import assert_refused, assert_resumes_to, sorted_rows
@@ -129,6 +129,10 @@ def test_a_sensitivity_study_runs_its_saltelli_design_and_analyzes(write_spec, t
     assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
     t = pd.read_csv(tmp_path / "s" / "analysis" / "sensitivity.csv")
     assert {"parameter", "metric", "S1", "S1_conf", "ST", "ST_conf"} <= set(t.columns)
+    # Saltelli rows are chosen points, no random sample: no drivers, no i.i.d. intervals
+    assert pd.read_csv(tmp_path / "s" / "analysis" / "failure_drivers.csv").empty
+    summ = pd.read_csv(tmp_path / "s" / "analysis" / "summary.csv").iloc[0]
+    assert not summ["random"] and math.isnan(summ["p_fail_lo"]) and math.isnan(summ["mse_z_mean_lo"])
     z = t[t["metric"] == "mse_z"].set_index("parameter")
     assert z.loc["mass_scale", "ST"] > 0.5 > z.loc["kp_z", "S1"]  # the mass offset drives MSE z
 
@@ -153,18 +157,23 @@ def test_stopping_judges_boundaries_on_the_first_replicates_only(write_spec):
     spec = load_spec(stopping_spec(write_spec, "batch = 50\nmax_replicates = 1000\n"
                                    "claim = { reliability = 0.99, confidence = 0.95 }"))
     case_id = cases(spec)[0].case_id
-    rows = synthetic(330).assign(case_id=case_id).sample(frac=1.0, random_state=1)
+    rows = synthetic(380).assign(case_id=case_id).sample(frac=1.0, random_state=1)
     s = case_states(spec, rows)[case_id]
-    # no failure: 99% shown at 95% once 0.99 <= 0.05^(1/n), n >= 299 -> the boundary 300
+    # no failure: one look would show 99% at 95% once 0.99^n <= 0.05 (n = 299); the sequential
+    # design spends ln(1 + k) / ln(1 + 20) of 0.05 by look k, so 0.99^n <= 0.05 ln 8 / ln 21 = 0.0342
+    # first at look 7 (n = 350; 0.99^300 = 0.049 is too much at look 6, which has 0.0294)
     assert success_lower_bound(0, 299, 0.95) >= 0.99 > success_lower_bound(0, 298, 0.95)
-    assert (s.closed, s.judged, s.why, s.claim) == (True, 300, "targets met", "shown")
+    assert 0.99 ** 300 > 0.05 * math.log(7) / math.log(21) and 0.99 ** 350 <= 0.05 * math.log(8) / math.log(21)
+    assert (s.closed, s.judged, s.why, s.claim) == (True, 350, "targets met", "shown")
     # a gap in the first replicates holds the judgement back, whatever else is stored
     gap = rows[rows["replicate"] != 120]
     s = case_states(spec, gap)[case_id]
     assert (s.closed, s.judged, s.next_limit) == (False, 100, 150)
-    # one failure in twenty: 99% refuted
+    # one failure in twenty: 99% refuted once P(that many failures | 1%) is within the spending
+    # (3 of 50 is not: binom.sf(2, 50, 0.01) = 0.014 > 0.05 ln 2 / ln 21; 5 of 100 is)
+    assert stats.binom.sf(2, 50, 0.01) > 0.05 * math.log(2) / math.log(21)
     s = case_states(spec, synthetic(400, fail_every=20).assign(case_id=case_id))[case_id]
-    assert (s.closed, s.claim) == (True, "refuted") and s.judged == 50
+    assert (s.closed, s.claim, s.failures) == (True, "refuted", 5) and s.judged == 100
 
 
 def test_a_stopping_study_is_the_same_at_any_jobs_and_closes_cases_apart(write_spec, tmp_path, capsys):
@@ -200,6 +209,33 @@ def test_failure_drivers_are_scipy_ks_tests_between_failed_and_passed_runs():
     q = by_quintile(runs, "mass_scale", req)
     assert len(q) == 5 and q["n"].sum() == 400
     assert q["p_fail"].iloc[0] > q["p_fail"].iloc[2] < q["p_fail"].iloc[4]  # both tails of the mass fail
+    # Holm over the case's two tests: the smaller p doubled, the larger kept (never below it)
+    p_small, p_large = sorted(d["p_value"])
+    assert sorted(d["p_holm"]) == [min(1.0, 2 * p_small), min(1.0, max(2 * p_small, p_large))]
+
+
+def test_holm_adjusts_each_p_value_by_its_rank_and_keeps_the_order():
+    p = np.array([0.01, 0.04, 0.03, 0.005, 0.5])
+    # by hand: ranks 0.005 (x5), 0.01 (x4), 0.03 (x3), 0.04 (x2), 0.5 (x1); running maximum, capped at 1
+    expect = [0.04, 0.09, 0.09, 0.025, 0.5]
+    np.testing.assert_allclose(holm(p), expect)
+    rng = np.random.default_rng(0)
+    for _ in range(200):  # the step-down definition, brute force
+        q = rng.uniform(0, 0.2, rng.integers(1, 8))
+        srt = np.sort(q)
+        ref = [max(min(1.0, (len(q) - j) * srt[j]) for j in range(int(np.searchsorted(srt, v, "right"))))
+               for v in q]
+        np.testing.assert_allclose(holm(q), ref)
+
+
+def test_a_driver_correlated_with_another_says_so():
+    rng = np.random.default_rng(1)
+    mass = rng.uniform(0.8, 1.2, 300)
+    runs = pd.DataFrame({"controller": "linear", "status": "ok", "mass_scale": mass,
+                         "kp_z": mass + rng.normal(0, 0.01, 300), "mse_z": (mass - 1.0) ** 2 * 20})
+    d = failure_drivers(runs, ["controller"], ["mass_scale", "kp_z"], {"mse_z_max": 0.5},
+                        {"kp_z": ["mass_scale"], "mass_scale": ["kp_z"]}).set_index("parameter")
+    assert d.loc["kp_z", "p_holm"] < 1e-6 and "correlated with mass_scale" in d.loc["kp_z", "note"]
 
 
 BAD = [
@@ -219,6 +255,8 @@ BAD = [
      "sensitivity", "second design"),
     (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[sensitivity]\nn = 16\n', "study.sampler", "second design"),
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n', "dispersions", "impossible vehicle"),
+    (HEAD + NARROW + '[sensitivity]\nn = 16\n[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 0.6\n',
+     "correlation", "independent inputs"),
     (HEAD + 'replicates = 4\n' + DISPERSED + '[[correlation]]\nparams = ["mass_scale", "kp_z"]\nrho = 0.3\n',
      "correlation[0].params", "'kp_z' is not dispersed"),
     (HEAD + 'replicates = 4\n' + DISPERSED + '[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 1.0\n',

@@ -151,12 +151,19 @@ def test_filtered_margins_agree_with_python_controls_own_frequency_response(snr,
         assert loop_margins(near_exact[name])["pm_deg"] == pytest.approx(loop_margins(loop)["pm_deg"], abs=0.05), name
 
 
-def test_the_filters_lag_costs_the_vertical_loop_gain_margin_at_20_db():
-    """The estimate trails the state: the loop, broken at the command that the plant and the
-    filter both get, tolerates less gain."""
-    raw = loop_margins(run_loops(NOMINAL)["z"])
+def test_the_filter_moves_the_vertical_loop_only_where_its_model_of_the_plant_is_off():
+    """Broken at the command that the plant and the filter both get: at nominal mass the filter
+    predicts with what the plant does, the estimation error is not driven by the command
+    (separation), and the loop is the raw loop at any SNR; at 1.1 times the mass its prediction
+    is off and the loop tolerates less gain at 20 dB."""
+    nominal = parameter_values(RunParams())
+    raw = loop_margins(run_loops(nominal)["z"])
+    filtered = loop_margins(run_loops({**nominal, "estimator": "kalman", "sensor_snr_db": 20.0})["z"])
+    assert filtered["gm_db"] == pytest.approx(raw["gm_db"], abs=1e-6)
+    assert filtered["pm_deg"] == pytest.approx(raw["pm_deg"], abs=1e-6)
+    heavy = loop_margins(run_loops(NOMINAL)["z"])  # true mass 1.1
     at = {snr: loop_margins(run_loops({**NOMINAL, "estimator": "kalman", "sensor_snr_db": snr})["z"])
           for snr in (100.0, 20.0)}
-    assert at[100.0]["gm_db"] == pytest.approx(raw["gm_db"], abs=1e-3)  # near-exact sensors: the raw loop
-    assert at[100.0]["pm_deg"] == pytest.approx(raw["pm_deg"], abs=0.05)
-    assert at[20.0]["gm_db"] < raw["gm_db"] - 0.5 and at[20.0]["stable"]
+    assert at[100.0]["gm_db"] == pytest.approx(heavy["gm_db"], abs=1e-3)  # near-exact sensors: the raw loop
+    assert at[100.0]["pm_deg"] == pytest.approx(heavy["pm_deg"], abs=0.05)
+    assert at[20.0]["gm_db"] < heavy["gm_db"] - 0.5 and at[20.0]["stable"]

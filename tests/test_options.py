@@ -133,8 +133,12 @@ def test_a_filter_study_reports_its_snr_floors_and_what_the_filter_buys(write_sp
     assert "carry the filter at its steady-state gain" in report
     margins = pd.read_parquet(store / "analysis" / "margins.parquet").merge(
         pd.read_parquet(store / "runs")[["run_id", "estimator", "snr_db"]], on="run_id")
-    z = margins[(margins["loop"] == "z") & (margins["snr_db"] == 20.0)].groupby("estimator")["pm_deg"].first()
-    assert z["kalman"] < z["none"] - 2.0  # the filter's lag costs the vertical loop phase at 20 dB
+    at20 = margins[margins["snr_db"] == 20.0].groupby(["loop", "estimator"])[["gm_db", "pm_deg"]].first()
+    # at nominal mass the vertical filter predicts with the very command the plant gets: by separation, the
+    # loop broken at that command is the raw loop; the lateral filter knows nothing of the canted engines' force
+    for column in ("gm_db", "pm_deg"):
+        assert at20.loc[("z", "kalman"), column] == pytest.approx(at20.loc[("z", "none"), column], abs=1e-6)
+    assert at20.loc[("x", "kalman"), "gm_db"] < at20.loc[("x", "none"), "gm_db"] - 0.5
 
 
 def test_the_report_gives_the_snr_floor_of_a_study_that_sweeps_only_the_snr():

@@ -45,12 +45,12 @@ class CaseState:
     failures: int = 0  # failed runs among the replicates judged
 
 
-def judge(rows: pd.DataFrame, spec: Spec) -> tuple[bool, float, dict[str, float], str]:
+def judge(rows: pd.DataFrame, failed: np.ndarray, spec: Spec) -> tuple[bool, float, dict[str, float], str, int]:
     """Whether every target holds on these rows (one case's replicates 0..n-1, n a look of the
-    design), and the measures."""
+    design; ``failed`` says which failed a requirement), the measures and the failure count."""
     st = spec.stopping
     n = len(rows)
-    fails = int(fails_requirements(rows, spec.requirements).sum())
+    fails = int(failed.sum())
     p_half = float(clopper_pearson_halfwidths(n)[fails])
     ok = rows[rows["status"] == "ok"]
     halves = {}
@@ -62,7 +62,7 @@ def judge(rows: pd.DataFrame, spec: Spec) -> tuple[bool, float, dict[str, float]
         met &= p_half <= st.p_fail_halfwidth
     claim = claim_verdict(st, n, fails) if st.claim else ""
     met &= claim != "open"
-    return met, p_half, halves, claim
+    return met, p_half, halves, claim, fails
 
 
 def claim_verdict(st: Stopping, n: int, fails: int) -> str:
@@ -158,15 +158,14 @@ def case_states(spec: Spec, rows: pd.DataFrame) -> dict[str, CaseState]:
             continue
         stored = by_case.get(case.case_id)
         have = set() if stored is None else set(stored.index)
+        failed = None if stored is None else fails_requirements(stored, spec.requirements)
         state = CaseState(case.case_id, 0, False, "", min(st.batch, st.max_replicates))
         while not state.closed and set(range(state.next_limit)) <= have:
             b = state.next_limit
-            judged_rows = stored.loc[range(b)].reset_index()
-            met, p_half, halves, claim = judge(judged_rows, spec)
+            met, p_half, halves, claim, fails = judge(stored.loc[range(b)], failed.loc[range(b)].to_numpy(), spec)
             closed = met or b >= st.max_replicates
             state = CaseState(case.case_id, b, closed, "targets met" if met else "max_replicates" if closed else "",
-                              b if closed else min(b + st.batch, st.max_replicates), p_half, halves, claim,
-                              int(fails_requirements(judged_rows, spec.requirements).sum()))
+                              b if closed else min(b + st.batch, st.max_replicates), p_half, halves, claim, fails)
         out[case.case_id] = state
     return out
 

@@ -64,9 +64,9 @@ def worst(spec: Spec, case: Case, evaluate: Evaluate) -> WorstResult:
     if left >= pop:
         init = stats.qmc.LatinHypercube(d, seed=np.random.default_rng(case_seed(spec, case))).random(pop)
         init = stats.qmc.scale(init, [b[0] for b in bounds], [b[1] for b in bounds])
-        optimize.differential_evolution(
-            lambda x: 0.0, bounds, init=init, maxiter=generations, seed=case_seed(spec, case), polish=False,
-            updating="deferred", tol=0.0, atol=0.0, workers=lambda f, xs: list(flown(np.array(list(xs)))))
+        optimize.differential_evolution(  # a generation is one batch: vectorized takes it whole
+            lambda X: flown(X.T), bounds, init=init, maxiter=generations, seed=case_seed(spec, case), polish=False,
+            updating="deferred", tol=0.0, atol=0.0, vectorized=True)
     scores = [objective(w, row) for _, row in evaluated]
     i = int(np.argmin(scores))
     run, row = evaluated[i]

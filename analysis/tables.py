@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from analysis.store import case_columns, dispersed_columns, load, study
@@ -184,24 +185,26 @@ def stopping_table(spec: Spec, runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def sequential_summary(summ: pd.DataFrame, runs: pd.DataFrame, stopping: pd.DataFrame) -> pd.DataFrame:
-    """The summary of a [stopping] study: P(fail)'s interval and the success bound from the
-    sequential design (stopping.csv), the fixed-n zero-failure claim left empty (the data chose n),
-    and a note on the t intervals, which are fixed-n intervals on that sample."""
+    """The summary of a [stopping] study: each random case's P(fail) interval and success bound
+    from its sequential design (stopping.csv), the fixed-n zero-failure claim left empty (the data
+    chose n), and a note on the t intervals, which are fixed-n intervals on that sample."""
     by_case = stopping.set_index("case_id")
-    case_of_row = runs.groupby(summ_keys(summ, runs), sort=False, dropna=False)["case_id"].first()
+    keys = [c for c in summ.columns[:list(summ.columns).index("n")] if c in runs]
     out = summ.copy()
-    for i, key in enumerate(summ[summ_keys(summ, runs)].itertuples(index=False, name=None)):
-        st = by_case.loc[case_of_row.loc[key if len(key) > 1 else key[0]]]
+    for i in range(len(summ)):
+        inside = np.ones(len(runs), bool)
+        for c in keys:  # NaN-aware: a case column may be empty
+            v = summ.at[i, c]
+            inside &= runs[c].isna().to_numpy() if pd.isna(v) else (runs[c] == v).to_numpy()
+        case_id = runs.loc[inside, "case_id"].iloc[0]
+        st = by_case.loc[case_id]
+        if not summ.at[i, "random"]:
+            continue
         out.loc[i, ["p_fail_lo", "p_fail_hi", "success_lower_95"]] = \
             [st["p_fail_lo"], st["p_fail_hi"], st["success_lower_95"]]
         out.loc[i, "interval_note"] = (f"P(fail) interval {st['interval']}; metric t intervals are fixed-n "
                                        "intervals on a sample whose size the data chose")
     return out.assign(**{c: math.nan for c in out if c.startswith("claim_")})
-
-
-def summ_keys(summ: pd.DataFrame, runs: pd.DataFrame) -> list[str]:
-    """The columns that name a summary row's case."""
-    return [c for c in summ.columns[:list(summ.columns).index("n")] if c in runs]
 
 
 def design_columns(spec: Spec) -> list[str]:

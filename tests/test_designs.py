@@ -246,6 +246,8 @@ BAD = [
     (HEAD + '[stopping]\nbatch = 10\nmax_replicates = 100\n', "stopping", "target"),
     (HEAD + '[stopping]\nbatch = 10\nmax_replicates = 100\nclaim = { reliability = 1.2, confidence = 0.9 }\n',
      "stopping.claim.reliability", "(0, 1)"),
+    (HEAD + '[stopping]\nbatch = 10\nmax_replicates = 100\nclaim = { reliability = 0.9, confidence = 0.4 }\n',
+     "stopping.claim.confidence", "above 0.5"),
     (HEAD + 'replicates = 5\n[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
      "study.replicates", "design decides"),
     (HEAD + DISPERSED + '[sensitivity]\nn = -4\n', "sensitivity.n", ">= 1"),
@@ -273,6 +275,39 @@ BAD = [
 def test_a_bad_design_exits_2_naming_the_key_and_writes_nothing(tmp_path, monkeypatch, text, key, allowed):
     monkeypatch.chdir(tmp_path)
     assert_refused(tmp_path, text, key, allowed)
+
+
+def test_stopping_csv_and_summary_give_the_designs_exact_figures_and_one_experiment_no_interval(write_spec,
+                                                                                                 tmp_path):
+    """Every run fails a requirement: the noisy case's claim is refuted at its first look (10 of
+    10 failed: Clopper-Pearson's interval then), the noise-free case is one failed experiment."""
+    from analysis.stats.sequential import claim_design, operating
+
+    spec = write_spec(HEAD + "[simulation]\nduration_s = 1.0\n[sweep]\nsnr_db = [inf, 30.0]\n"
+                      "[requirements]\nmse_z_max = 1e-12\n"
+                      "[stopping]\nbatch = 10\nmax_replicates = 60\nclaim = { reliability = 0.8, confidence = 0.95 }\n")
+    run_study(spec, tmp_path / "s", **QUIET)
+    assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
+    st = pd.read_csv(tmp_path / "s" / "analysis" / "stopping.csv").set_index("snr_db")
+    summ = pd.read_csv(tmp_path / "s" / "analysis" / "summary.csv").set_index("snr_db")
+    noisy, quiet = st.loc[30.0], st.loc[math.inf]
+    oc = operating(claim_design(10, 60, 0.8, 0.95), 0.2)
+    assert (noisy["claim"], noisy["replicates"], noisy["failures"]) == ("refuted", 10, 10)
+    assert (noisy["error_rate"], noisy["refute_error_rate"], noisy["expected_runs"]) == pytest.approx(
+        (oc.p_lower, oc.p_upper, oc.expected_runs))
+    assert (noisy["p_fail_lo"], noisy["p_fail_hi"]) == pytest.approx((0.025 ** 0.1, 1.0))
+    assert (summ.loc[30.0, "p_fail_lo"], summ.loc[30.0, "p_fail_hi"]) == (noisy["p_fail_lo"], noisy["p_fail_hi"])
+    assert "exact for the sequential design" in summ.loc[30.0, "interval_note"]
+    assert (quiet["failures"], quiet["p_fail"]) == (1, 1.0) and math.isnan(quiet["p_fail_lo"])
+    assert not summ.loc[math.inf, "random"] and math.isnan(summ.loc[math.inf, "p_fail_lo"])
+
+
+def test_a_claim_no_look_can_show_is_said_before_it_runs(write_spec, tmp_path):
+    from pipeline.expand.design import design_warnings
+
+    spec = load_spec(stopping_spec(write_spec, "batch = 10\nmax_replicates = 100\n"
+                                   "claim = { reliability = 0.999, confidence = 0.95 }"))
+    assert any("cannot be shown within max_replicates = 100" in w for w in design_warnings(spec))
 
 
 def test_a_killed_stopping_study_resumes_the_same_sequence(write_spec, tmp_path):

@@ -1,19 +1,21 @@
 """Sequential claims keep their word: the error over the whole sequence of looks, computed exactly.
 
 The verdicts come from the code under test (``claim_verdict``, looked at as a black box
-at every look and failure count); the error rates from an independent dynamic
-programme over failure counts written here with plain dicts and scipy's binomial pmf.
+at every look and failure count); the error rates from an independent recursion over
+failure counts written here (numpy's convolution with scipy's binomial pmf).
 """
 
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats
 
 from analysis.stats.intervals import success_lower_bound, success_upper_bound
+from analysis.stats.intervals import clopper_pearson_halfwidths
 from analysis.stats.sequential import claim_design, interval, look_sizes, operating, stopping_design
-from pipeline.expand.stopping import claim_verdict
+from pipeline.expand.stopping import CaseState, claim_verdict, estimate, judge, rule_design
 from pipeline.spec.designs import Stopping
 
 DESIGNS = [(50, 3000, 0.99, 0.95), (10, 300, 0.8, 0.95), (25, 500, 0.9, 0.9), (1, 200, 0.95, 0.95),
@@ -101,30 +103,102 @@ def test_after_a_single_look_the_sequential_interval_is_clopper_pearson():
         assert interval(design, 0, f, sided="upper")[1] == pytest.approx(upper, abs=1e-9)
 
 
-def test_the_sequential_interval_holds_p_fail_at_its_confidence_over_the_design():
-    # every outcome (stop look, failures) of a claim design, its exact probability at p, and
-    # whether its interval holds p: the coverage is at least 95% at every p of the grid
-    batch, top = 10, 100
-    design = claim_design(batch, top, 0.8, 0.95)
-    outcomes = []
-    for k, (n, a, b) in enumerate(zip(design.looks, design.lower, design.upper)):
-        stops = range(n + 1) if k == len(design.looks) - 1 else [*range(0, a + 1), *range(b, n + 1)]
-        outcomes += [(k, f, interval(design, k, f)) for f in stops]
+HALFWIDTH = Stopping(10, 100, 0.12, (), None)  # P(fail) half-width 0.12, looks every 10 runs
+
+
+@pytest.mark.parametrize("which", ["claim", "half-width"])
+@pytest.mark.parametrize("sided", ["two", "upper"])
+def test_the_sequential_interval_holds_p_fail_at_its_confidence_over_the_design(which, sided):
+    # every outcome (stop look, failures) of the rule, its exact probability at p, and whether
+    # its interval holds p: the coverage is at least 95% at every p of the grid. The rule's stop
+    # sets come from the code's run-time judgement (claim_verdict, or the half-width it judges)
+    if which == "claim":
+        st = Stopping(10, 100, None, (), (0.8, 0.95))
+        stops = [verdict != "open" for _, verdict in verdicts(10, 100, 0.8, 0.95)]
+    else:
+        st = HALFWIDTH
+        stops = [judged_stops(st, n) for n in look_sizes(10, 100)]
+    design = rule_design(st)
+    table = list(zip(design.looks, stops))
+    outcomes = [(k, f, interval(design, k, f, sided=sided)) for k, (n, stop) in enumerate(table)
+                for f in range(n + 1) if stop[f] or k == len(table) - 1]
     for p in np.linspace(0.01, 0.6, 60):
-        table = [(n, ~((a < np.arange(n + 1)) & (np.arange(n + 1) < b)))
-                 for n, a, b in zip(design.looks, design.lower, design.upper)]
         prob = outcome_probabilities(table, p)
-        covered = sum(prob[(k, f)] for k, f, (lo, hi) in outcomes if lo <= p <= hi)
+        covered = sum(prob.get((k, f), 0.0) for k, f, (lo, hi) in outcomes if lo <= p <= hi)
         assert math.fsum(prob.values()) == pytest.approx(1.0)
         assert covered >= 0.95 - 1e-9, p
 
 
+def judged_stops(st: Stopping, n: int) -> np.ndarray:
+    """Where the run-time judgement closes a case of rule ``st`` at look n, failure count by count."""
+    rows = pd.DataFrame({"status": ["ok"] * n})  # no mean half-width target reads the metrics
+    return np.array([judge(rows, np.arange(n) < f, StoppingSpec(st), "").met for f in range(n + 1)])
+
+
+class StoppingSpec:
+    """What ``judge`` reads of a spec: its [stopping] table."""
+
+    def __init__(self, stopping: Stopping) -> None:
+        self.stopping = stopping
+
+
+def test_a_half_width_rule_stops_where_its_clopper_pearson_half_width_is_met():
+    # the run-time judgement and the design's stop sets agree, count by count, with scipy's exact
+    # interval half-width (binomtest) away from ties
+    for n in look_sizes(10, 100):
+        stops = judged_stops(HALFWIDTH, n)
+        for f in range(n + 1):
+            ci = stats.binomtest(f, n).proportion_ci(0.95, method="exact")
+            half = (ci.high - ci.low) / 2
+            if abs(half - 0.12) > 1e-9:
+                assert stops[f] == (half <= 0.12), (n, f)
+    design = rule_design(HALFWIDTH)
+    for k, n in enumerate(design.looks[:-1]):
+        f = np.arange(n + 1)
+        np.testing.assert_array_equal(judged_stops(HALFWIDTH, n), (f <= design.lower[k]) | (f >= design.upper[k]))
+    # its expected runs against the independent recursion, at several failure probabilities
+    for p in (0.02, 0.1, 0.3):
+        table = [(n, np.array(["stop" if s else "open" for s in judged_stops(HALFWIDTH, n)]))
+                 for n in look_sizes(10, 100)]
+        relabeled = [(n, np.where(v == "stop", "shown", "open")) for n, v in table]
+        assert operating(design, p).expected_runs == pytest.approx(first_crossing(relabeled, p)["runs"], rel=1e-9)
+
+
+def test_a_claims_first_crossing_is_final_so_its_error_is_its_designs():
+    # a claim with a P(fail) half-width: refuted at the first look, the half-width not met; later
+    # looks with no failure at all would show it, yet it stays refuted
+    st = Stopping(10, 100, 0.05, (), (0.8, 0.95))
+    first = judge(pd.DataFrame({"status": ["ok"] * 10}), np.arange(10) < 8, StoppingSpec(st), "")
+    assert first.claim == "refuted" and not first.met
+    later = judge(pd.DataFrame({"status": ["ok"] * 20}), np.zeros(20, bool), StoppingSpec(st), first.claim)
+    assert claim_verdict(st, 20, 0) == "shown" and later.claim == "refuted"
+    assert rule_design(st) is None  # path-dependent: no exact interval, said so
+    e = estimate(st, CaseState("c", 20, True, "targets met", 20, claim="refuted", failures=8))
+    assert "data chose" in e.how and "crossing" in e.how
+
+
+def test_a_case_with_no_random_input_is_one_experiment_with_no_interval():
+    e = estimate(Stopping(10, 100, None, (), (0.8, 0.95)),
+                 CaseState("c", 1, True, "no random input", 1, claim="", failures=1, random=False))
+    assert e.p_fail == 1.0 and math.isnan(e.lo) and math.isnan(e.hi) and math.isnan(e.success_lower_95)
+
+
+def test_a_stop_set_that_is_not_two_tails_or_of_the_wrong_length_is_refused():
+    with pytest.raises(ValueError, match="not two tails"):
+        stopping_design((4,), [np.array([True, False, True, False, True])])
+    with pytest.raises(ValueError, match="4 counts, not 5"):
+        stopping_design((4,), [np.ones(4, bool)])
+    with pytest.raises(ValueError, match="overlap"):
+        claim_design(10, 100, 0.8, 0.3)
+
+
 def outcome_probabilities(table: list[tuple[int, np.ndarray]], p: float) -> dict[tuple[int, int], float]:
-    """P(stop at look k with f failures), carried as in first_crossing."""
+    """P(stop at look k with f failures), carried as in first_crossing (``table``: each look's run
+    count and where it stops)."""
     dist, prev, out = np.array([1.0]), 0, {}
     for k, (n, stop) in enumerate(table):
         dist, prev = np.convolve(dist, stats.binom.pmf(np.arange(n - prev + 1), n - prev, p)), n
-        here = stop | (k == len(table) - 1)
+        here = np.asarray(stop, bool) | (k == len(table) - 1)
         out |= {(k, f): float(dist[f]) for f in np.nonzero(here)[0]}
         dist = np.where(here, 0.0, dist)
     return out

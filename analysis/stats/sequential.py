@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Literal
 
 import numpy as np
 from scipy import optimize, stats
@@ -81,6 +82,8 @@ def claim_design(batch: int, top: int, reliability: float, confidence: float) ->
         b = int(above[0]) if len(above) else n + 1
         refuted += f[b:].sum()
         f[b:] = 0.0
+        if a >= b:
+            raise ValueError(f"confidence {confidence} <= 0.5: the boundaries at {n} runs overlap")
         lower.append(a)
         upper.append(b)
     return Design(looks, tuple(lower), tuple(upper))
@@ -93,10 +96,10 @@ def absorbed(design: Design, p: float) -> tuple[np.ndarray, np.ndarray, np.ndarr
     low, up, inside = [], [], []
     for n, a, b in zip(design.looks, design.lower, design.upper):
         f, prev = step(f, n - prev, p), n
-        low.append(f[:a + 1].sum() if a >= 0 else 0.0)
-        up.append(f[b:].sum() if b <= n else 0.0)
-        f[:max(a + 1, 0)] = 0.0
-        f[min(b, n + 1):] = 0.0
+        low.append(f[:a + 1].sum())
+        up.append(f[b:].sum())
+        f[:a + 1] = 0.0
+        f[b:] = 0.0
         inside.append(f.sum())
     return np.array(low), np.array(up), np.array(inside)
 
@@ -115,6 +118,8 @@ def stopping_design(looks: tuple[int, ...], stops: list[np.ndarray]) -> Design:
     array over 0..n_k); the stop set must be two tails of each look's counts."""
     lower, upper = [], []
     for n, stop in zip(looks, stops):
+        if len(stop) != n + 1:
+            raise ValueError(f"the stop set at {n} runs has {len(stop)} counts, not {n + 1}")
         go = np.nonzero(~stop)[0]
         if len(go) == 0:
             lower.append(n)
@@ -138,14 +143,14 @@ def at_least(design: Design, look: int, failures: int, p: float, strict: bool = 
         f, prev = step(f, n - prev, p), n
         if k == look:
             return total + float(f[failures + (1 if strict else 0):].sum())
-        total += f[b:].sum() if b <= n else 0.0
-        f[:max(a + 1, 0)] = 0.0
-        f[min(b, n + 1):] = 0.0
+        total += f[b:].sum()
+        f[:a + 1] = 0.0
+        f[b:] = 0.0
     raise ValueError(f"look {look} is not one of the design's {len(design.looks)}")
 
 
 def interval(design: Design, look: int, failures: int, confidence: float = 0.95,
-             sided: str = "two") -> tuple[float, float]:
+             sided: Literal["two", "upper"] = "two") -> tuple[float, float]:
     """The exact confidence interval of P(fail) after a case stopped at ``look`` (0-based) with
     ``failures``, by the stagewise ordering of the design's outcomes (the sequential analogue of
     Clopper-Pearson). ``sided = "upper"`` gives the one-sided upper bound (low end 0)."""

@@ -107,4 +107,11 @@ def design_warnings(spec: Spec) -> list[str]:
         what = "sensitivity.n" if spec.sensitivity else "study.replicates"
         return [f"warning: {what} = {n} is not a power of two: Sobol' points keep their balance "
                 f"properties only at powers of two (say {1 << n.bit_length()})"]
+    if spec.stopping and spec.stopping.claim:
+        from analysis.stats.sequential import claim_design  # scipy.stats: only for a claim
+
+        st = spec.stopping
+        if max(claim_design(st.batch, st.max_replicates, *st.claim).lower) < 0:
+            return [f"warning: stopping.claim: {st.claim[0]:g} at {st.claim[1]:g} cannot be shown within "
+                    f"max_replicates = {st.max_replicates}, even with no failure; only refuting it is possible"]
     return []

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -24,9 +25,9 @@ import pandas as pd
 from analysis.stats.intervals import (clopper_pearson_halfwidths, mean_interval, proportion_interval,
                                       success_lower_bound)
 from analysis.stats.sequential import Design, claim_design, interval, look_sizes, operating, stopping_design
-from pipeline.spec.designs import Stopping
 from analysis.stats.summary import fails_requirements
 from pipeline.expand.runs import cases, expand
+from pipeline.spec.designs import Stopping
 from pipeline.spec.load import Spec
 
 
@@ -41,13 +42,25 @@ class CaseState:
     next_limit: int  # replicates it needs stored before its next judgement (= judged when closed)
     p_fail_halfwidth: float = math.nan
     mean_halfwidths: dict[str, float] = field(default_factory=dict)
-    claim: str = ""  # "shown", "refuted" or "open"
+    claim: str = ""  # "shown", "refuted" or "open": its first crossing, kept once made
     failures: int = 0  # failed runs among the replicates judged
+    random: bool = True  # False: a case with no random input, run once
 
 
-def judge(rows: pd.DataFrame, failed: np.ndarray, spec: Spec) -> tuple[bool, float, dict[str, float], str, int]:
-    """Whether every target holds on these rows (one case's replicates 0..n-1, n a look of the
-    design; ``failed`` says which failed a requirement), the measures and the failure count."""
+class Judgement(NamedTuple):
+    """The targets' measures at one look, and whether they all hold."""
+
+    met: bool
+    p_fail_halfwidth: float
+    mean_halfwidths: dict[str, float]
+    claim: str
+    failures: int
+
+
+def judge(rows: pd.DataFrame, failed: np.ndarray, spec: Spec, claimed: str) -> Judgement:
+    """The targets on these rows (one case's replicates 0..n-1, n a look of the design; ``failed``
+    says which failed a requirement). ``claimed`` is the claim's verdict at an earlier look: a
+    crossing is final, so that the claim's error is that of its design alone."""
     st = spec.stopping
     n = len(rows)
     fails = int(failed.sum())
@@ -60,9 +73,9 @@ def judge(rows: pd.DataFrame, failed: np.ndarray, spec: Spec) -> tuple[bool, flo
     met = all(halves[m] <= target for m, target in st.mean_halfwidth)
     if st.p_fail_halfwidth is not None:
         met &= p_half <= st.p_fail_halfwidth
-    claim = claim_verdict(st, n, fails) if st.claim else ""
+    claim = "" if not st.claim else claimed if claimed in ("shown", "refuted") else claim_verdict(st, n, fails)
     met &= claim != "open"
-    return met, p_half, halves, claim, fails
+    return Judgement(met, p_half, halves, claim, fails)
 
 
 def claim_verdict(st: Stopping, n: int, fails: int) -> str:
@@ -74,28 +87,21 @@ def claim_verdict(st: Stopping, n: int, fails: int) -> str:
 
 @lru_cache(maxsize=16)
 def rule_design(st: Stopping) -> Design | None:
-    """Where the whole rule stops a case, as failure counts per look (the claim decided and the
-    P(fail) half-width met), or None when a mean half-width target also decides (the rule then
-    depends on the metrics' values, and no binomial computation covers it)."""
-    if st.mean_halfwidth:
+    """Where the whole rule stops a case, as failure counts per look, or None when no binomial
+    computation of one count per look covers it: a mean half-width target (the rule then depends
+    on the metrics' values), or a claim with a P(fail) half-width (the claim's first crossing is
+    kept while the half-width is awaited, so the stop depends on the path)."""
+    if st.mean_halfwidth or (st.claim and st.p_fail_halfwidth is not None):
         return None
     looks = look_sizes(st.batch, st.max_replicates)
-    stops = []
-    for k, n in enumerate(looks):
-        f = np.arange(n + 1)
-        stop = np.ones(n + 1, bool)
-        if st.claim:
-            d = claim_design(st.batch, st.max_replicates, *st.claim)
-            stop &= (f <= d.lower[k]) | (f >= d.upper[k])
-        if st.p_fail_halfwidth is not None:
-            stop &= clopper_pearson_halfwidths(n) <= st.p_fail_halfwidth
-        stops.append(stop)
-    return stopping_design(looks, stops)
+    if st.claim:
+        return claim_design(st.batch, st.max_replicates, *st.claim)
+    return stopping_design(looks, [clopper_pearson_halfwidths(n) <= st.p_fail_halfwidth for n in looks])
 
 
 @dataclass(frozen=True)
 class Estimate:
-    """P(fail) of a closed case with its 95% interval, and how the interval was made."""
+    """P(fail) of a case with its 95% interval, and how the interval was made."""
 
     p_fail: float
     lo: float
@@ -104,38 +110,44 @@ class Estimate:
     how: str
 
 
-def success_bound(st: Stopping, state: CaseState, confidence: float) -> float:
-    """The one-sided lower bound on success at ``confidence`` after a closed case, exact for the
-    sequential design; NaN when no binomial computation covers the rule or the case is open."""
-    design = rule_design(st)
-    if not state.closed or design is None or state.judged not in design.looks:
-        return math.nan
-    k = design.looks.index(state.judged)
-    return 1.0 - interval(design, k, state.failures, confidence, sided="upper")[1]
-
-
 def estimate(st: Stopping, state: CaseState) -> Estimate:
     """P(fail) and its interval: exact for the sequential design (stagewise ordering) when the
-    rule depends on failures alone and the case has stopped; else the fixed-n Clopper-Pearson
-    interval, which says that the data chose its n."""
+    rule depends on one failure count per look and the case has stopped; else the fixed-n
+    Clopper-Pearson interval, which says that the data chose its n. A case with no random input
+    is one experiment: its outcome, no interval."""
     n, f = state.judged, state.failures
+    if not state.random:
+        return Estimate(f / n, math.nan, math.nan, math.nan, "one experiment (no random input): no interval")
+    if n == 0:
+        return Estimate(math.nan, math.nan, math.nan, math.nan, "no replicates judged yet")
     design = rule_design(st)
-    if state.closed and design is not None and n in design.looks:
+    if state.closed and design is not None:
         k = design.looks.index(n)
         lo, hi = interval(design, k, f)
         return Estimate(f / n, lo, hi, 1.0 - interval(design, k, f, sided="upper")[1],
                         "exact for the sequential design (stagewise ordering)")
     p, lo, hi = proportion_interval(f, n)
-    why = "the case is still open" if not state.closed else "a mean half-width target chose when to stop"
+    why = ("the case is still open" if not state.closed else "a mean half-width target chose when to stop"
+           if st.mean_halfwidth else "the claim's crossing and the P(fail) half-width chose when to stop")
     return Estimate(p, lo, hi, success_lower_bound(f, n),
                     f"fixed-n Clopper-Pearson on a sample whose size the data chose ({why}): it may hold P(fail) "
                     "less often than 95%")
 
 
+def success_bound(st: Stopping, state: CaseState, confidence: float) -> float:
+    """The one-sided lower bound on success at ``confidence`` after a closed case, exact for the
+    sequential design; NaN when no binomial computation covers the rule or the case is open."""
+    design = rule_design(st)
+    if not state.closed or not state.random or design is None:
+        return math.nan
+    k = design.looks.index(state.judged)
+    return 1.0 - interval(design, k, state.failures, confidence, sided="upper")[1]
+
+
 def design_figures(st: Stopping) -> dict[str, float]:
     """The design's exact figures at a true reliability of exactly the claimed one: P(shown)
-    (``error_rate``), P(refuted) and the expected runs per case (when the rule depends on failures
-    alone)."""
+    (``error_rate``) and P(refuted), whatever the other targets (a crossing is final), and the
+    expected runs per case when the rule depends on one failure count per look."""
     out = {"error_rate": math.nan, "refute_error_rate": math.nan, "expected_runs": math.nan}
     if st.claim:
         oc = operating(claim_design(st.batch, st.max_replicates, *st.claim), 1.0 - st.claim[0])
@@ -153,19 +165,22 @@ def case_states(spec: Spec, rows: pd.DataFrame) -> dict[str, CaseState]:
     by_case = {k: g.set_index("replicate").sort_index() for k, g in rows.groupby("case_id")}
     out = {}
     for case in cases(spec):
-        if not case.random:
-            out[case.case_id] = CaseState(case.case_id, 1, True, "no random input", 1)
-            continue
         stored = by_case.get(case.case_id)
         have = set() if stored is None else set(stored.index)
         failed = None if stored is None else fails_requirements(stored, spec.requirements)
+        if not case.random:  # one experiment, run once
+            done = 0 in have
+            out[case.case_id] = CaseState(case.case_id, int(done), done, "no random input" if done else "", 1,
+                                          failures=int(failed.loc[0]) if done else 0, random=False)
+            continue
         state = CaseState(case.case_id, 0, False, "", min(st.batch, st.max_replicates))
         while not state.closed and set(range(state.next_limit)) <= have:
             b = state.next_limit
-            met, p_half, halves, claim, fails = judge(stored.loc[range(b)], failed.loc[range(b)].to_numpy(), spec)
-            closed = met or b >= st.max_replicates
-            state = CaseState(case.case_id, b, closed, "targets met" if met else "max_replicates" if closed else "",
-                              b if closed else min(b + st.batch, st.max_replicates), p_half, halves, claim, fails)
+            j = judge(stored.loc[range(b)], failed.loc[range(b)].to_numpy(), spec, state.claim)
+            closed = j.met or b >= st.max_replicates
+            state = CaseState(case.case_id, b, closed, "targets met" if j.met else "max_replicates" if closed else "",
+                              b if closed else min(b + st.batch, st.max_replicates), j.p_fail_halfwidth,
+                              j.mean_halfwidths, j.claim, j.failures)
         out[case.case_id] = state
     return out
 

@@ -236,6 +236,9 @@ def parse_stopping(path: Path, doc: dict[str, Any], metrics: list[str]) -> Stopp
             raise SpecError(path, "stopping.claim", "must be { reliability = R, confidence = C }")
         claim = (fraction(path, "stopping.claim.reliability", claim["reliability"]),
                  fraction(path, "stopping.claim.confidence", claim["confidence"]))
+        if claim[1] <= 0.5:
+            raise SpecError(path, "stopping.claim.confidence", f"must be above 0.5, got {claim[1]:g}: below it "
+                                                               "the same runs would show and refute the claim")
     if p_half is None and not mean_half and claim is None:
         raise SpecError(path, "stopping", "needs a target: p_fail_halfwidth, mean_halfwidth or claim")
     return Stopping(batch, top, p_half, tuple(mean_half), claim)

@@ -12,6 +12,7 @@ from contextlib import contextmanager
 from typing import Any, Callable, Iterator, NoReturn
 
 from pipeline.errors import RUN_ERRORS, USAGE_ERRORS, SpecError
+from pipeline.execute import interrupts
 from pipeline.execute.tasks import start_warmup
 
 
@@ -133,13 +134,14 @@ def dispatch(args: argparse.Namespace) -> int:
     if args.command == "run":
         if (args.backend == "dask") != (args.scheduler is not None):
             raise SpecError("--scheduler", None, "goes with --backend dask, and dask needs a scheduler address")
-        warming = start_warmup(args.backend, args.jobs)
-        try:
-            command("run", "run_study")(args.spec, args.store, args.jobs, args.backend, args.scheduler,
-                                        args.quiet, args.rerun_stale)
-        finally:
-            if warming is not None:
-                warming.join()
+        with interrupts.handled():
+            warming = start_warmup(args.backend, args.jobs)
+            try:
+                command("run", "run_study")(args.spec, args.store, args.jobs, args.backend, args.scheduler,
+                                            args.quiet, args.rerun_stale)
+            finally:
+                if warming is not None:
+                    warming.join()
         return 0
     if args.command == "expand":
         command("expand", "expand_study")(args.spec, args.jobs)
@@ -175,8 +177,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("interrupted: finished runs are stored; run the same command to resume", file=sys.stderr)
-        return 1
+        return interrupted()
+    except Exception:
+        if interrupts.requested():  # a library's callback made the KeyboardInterrupt another exception
+            return interrupted()
+        raise
+
+
+def interrupted() -> int:
+    """Say that the command was interrupted (Ctrl-C) and what a rerun does; exit status 1."""
+    print("interrupted: finished runs are stored; run the same command to resume", file=sys.stderr)
+    return 1
 
 
 def script() -> NoReturn:

@@ -20,6 +20,7 @@ from tqdm import tqdm
 
 from threadpoolctl import threadpool_limits
 
+from pipeline.execute import interrupts
 from pipeline.execute.tasks import run_batch, run_batch_here
 from pipeline.expand.run import Run
 from pipeline.sim.lanes import W
@@ -104,17 +105,20 @@ def backend_config(stack: ExitStack, backend: str, jobs: int, scheduler: str | N
 def execute(runs: Iterable[Run], n_runs: int, run_seconds: float, store: Store, trace_hz: int,
             jobs: int = 2, backend: str = "threads", scheduler: str | None = None, quiet: bool = False) -> int:
     """Run ``n_runs`` runs (about ``run_seconds`` each), writing rows and kept traces to the store;
-    return the rows written. On KeyboardInterrupt the finished rows are written first."""
+    return the rows written. A Ctrl-C stops the dispatch of batches; those in flight finish and are
+    written, then KeyboardInterrupt (``interrupts.flying``)."""
     writer = ChunkWriter(store)
     size = batch_size(n_runs, run_seconds, jobs)
     show = not quiet and sys.stderr.isatty()
-    with ExitStack() as stack, tqdm(total=n_runs, unit="run", disable=not show, smoothing=0.05) as bar:
+    with interrupts.flying() as interrupted, ExitStack() as stack, \
+            tqdm(total=n_runs, unit="run", disable=not show, smoothing=0.05) as bar:
         backend_config(stack, backend, jobs, scheduler)
+        todo = itertools.takewhile(lambda _: not interrupted(), batches(runs, size))
         if backend == "threads":
-            tasks = (delayed(run_batch_here)(b, trace_hz) for b in batches(runs, size))
+            tasks = (delayed(run_batch_here)(b, trace_hz) for b in todo)
         else:
             parent = os.getpid() if backend == "loky" else None  # dask workers outlive a client
-            tasks = (delayed(run_batch)(b, trace_hz, parent) for b in batches(runs, size))
+            tasks = (delayed(run_batch)(b, trace_hz, parent) for b in todo)
         results = Parallel(return_as="generator_unordered")(tasks)
         try:
             for outcomes in results:

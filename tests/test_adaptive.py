@@ -263,7 +263,7 @@ def test_a_worst_case_of_any_metric_runs_and_its_summary_is_no_sample(write_spec
         [dispersions]
         mass_scale = { dist = "uniform", low = 0.8, high = 1.2 }
         [worst_case]
-        maximize = "osc_tilt_deg"
+        maximize = "final_err_m"
         budget = 12
         """)
     run_study(spec, tmp_path / "s", **QUIET)

@@ -45,6 +45,9 @@ def test_the_changes_are_those_of_the_sampled_runs_flown_at_each_rate(write_spec
         for m in METRIC_COLUMNS:
             ref = np.array([f[m] for f in flown[1000]])
             new = np.array([f[m] for f in flown[hz]])
+            if np.isnan(ref).all():  # osc_tilt_deg: these runs fly too short to measure it
+                assert math.isnan(row[m]), (hz, m)
+                continue
             delta = np.abs(new - ref).max()
             assert row[m] == (0.0 if delta == 0 else delta / np.abs(ref).max()), (hz, m)
     assert 1e-7 < table["mse_z"].iloc[-1] < 1e-2  # RK4 at 100 Hz: a small change, not none

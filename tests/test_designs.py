@@ -246,10 +246,11 @@ def test_a_killed_stopping_study_resumes_the_same_sequence(write_spec, tmp_path)
 
 
 def test_run_status_and_analyze_judge_a_stopping_study_by_every_requirement(write_spec, tmp_path):
-    """Two-second runs keep oscillating (osc_tilt_deg ~ 10 deg > its default 3 deg requirement):
-    every run fails, so a 90% claim is refuted at once, by run, status and analyze alike."""
+    """Two-second runs tilt about 20 deg as they start (> a 5 deg requirement beside the default
+    mse_z one): every run fails, so a 90% claim is refuted at once, by run, status and analyze alike."""
     spec = write_spec(HEAD + "[simulation]\nduration_s = 2.0\n[noise]\nsnr_db = 60.0\n"
                       '[dispersions]\nmass_scale = { dist = "uniform", low = 0.9, high = 1.1 }\n'
+                      "[requirements]\nmax_tilt_deg_max = 5.0\n"
                       "[stopping]\nbatch = 10\nmax_replicates = 100\nclaim = { reliability = 0.9, confidence = 0.9 }\n")
     run_study(spec, tmp_path / "s", **QUIET)
     out = []

@@ -37,8 +37,8 @@ def test_process_noise_perturbs_the_flown_state_not_the_measurement():
     r = simulate(p, trace_hz=10)
     assert r.metrics["max_err_m"] > 1e-3  # the state itself wanders
     again = simulate(p, trace_hz=10)
-    assert again.metrics == r.metrics  # from the run's own generator: reproducible
-    assert simulate(p.replace(seed=4)).metrics != r.metrics
+    np.testing.assert_equal(again.metrics, r.metrics)  # from the run's own generator: reproducible
+    assert simulate(p.replace(seed=4)).metrics["max_err_m"] != r.metrics["max_err_m"]
 
 
 def test_oscillation_is_zero_on_the_circle_and_degrees_in_a_limit_cycle():

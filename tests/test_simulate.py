@@ -53,7 +53,7 @@ def test_perturbed_mass_gives_the_pd_steady_offset(controller):
 def test_same_seed_is_bit_identical_and_another_seed_differs():
     p = RunParams(controller="geometric", sensor_snr_db=40.0, thruster_snr_db=40.0, duration_s=20.0, seed=7)
     a, b = simulate(p, trace_hz=20), simulate(p, trace_hz=20)
-    assert a.metrics == b.metrics
+    np.testing.assert_equal(a.metrics, b.metrics)  # NaN (osc_tilt_deg below 40 s) equal to NaN
     assert a.trace.equals(b.trace)
     c = simulate(p.replace(seed=8))
     assert c.metrics["mse_z"] != a.metrics["mse_z"]
@@ -76,6 +76,7 @@ def test_unstable_gains_are_caught_as_diverged():
     assert r.cause == "tilt limit exceeded"
     assert r.metrics["t_end_s"] < 100.0
     assert r.metrics["max_tilt_deg"] > 80.0
+    assert math.isnan(r.metrics.pop("osc_tilt_deg"))  # it flew less than 40 s
     assert all(math.isfinite(v) for v in r.metrics.values())
 
 
@@ -131,7 +132,8 @@ def test_explicit_engine_rows_fly_like_the_generated_msl_geometry():
     e = msl_engines()
     custom = RunParams(engine_geometry="custom", engine_positions_m=e.positions.tolist(),
                        engine_directions=e.directions.tolist(), duration_s=10.0, sensor_snr_db=40.0)
-    assert simulate(custom).metrics == simulate(RunParams(duration_s=10.0, sensor_snr_db=40.0)).metrics
+    generated = RunParams(duration_s=10.0, sensor_snr_db=40.0)
+    np.testing.assert_equal(simulate(custom).metrics, simulate(generated).metrics)
     with pytest.raises(ParamError) as err:
         RunParams(engine_geometry="custom")
     assert err.value.name == "engine_positions_m"
@@ -159,7 +161,7 @@ def test_a_run_in_a_batch_is_bit_for_bit_the_run_flown_alone(size):
     together = simulate_batch(runs, trace_hz=10)
     for p, r in zip(runs, together):
         alone = simulate(p, trace_hz=10)
-        assert (r.status, r.cause, r.metrics) == (alone.status, alone.cause, alone.metrics)
+        np.testing.assert_equal((r.status, r.cause, r.metrics), (alone.status, alone.cause, alone.metrics))
         pd.testing.assert_frame_equal(r.trace, alone.trace)
     if size == 11:
         assert {r.cause for r in together} >= {"state not finite", "tilt limit exceeded", ""}

@@ -10,22 +10,11 @@ import pandas as pd
 
 from analysis.stats.intervals import (mean_interval, proportion_interval, success_lower_bound,
                                       tolerance_bound, zero_failure_runs)
+from analysis.stats.requirements import broken, fails_requirements, not_judged
 
-METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "osc_tilt_deg")
+METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m", "final_err_m",
+           "osc_tilt_deg")  # every metric of a run (MODEL.md, "Outputs of one run"; "Oscillation")
 CLAIMS = ((0.9973, 0.90),)  # (reliability, confidence) of the zero-failure claim reported
-
-
-def fails_requirements(runs: pd.DataFrame, requirements: dict[str, float]) -> pd.Series:
-    """True for a run that did not end ok or broke a <metric>_max / <metric>_min bound."""
-    failed = runs["status"] != "ok"
-    for key, bound in requirements.items():
-        metric, _, side = key.rpartition("_")
-        if side not in ("max", "min") or key in ("gm_db_min", "pm_deg_min"):
-            continue  # the margins' requirements are judged on the margins table
-        if metric not in runs:
-            raise KeyError(f"requirement {key} needs the column {metric!r}, which these runs lack")
-        failed |= runs[metric] > bound if side == "max" else runs[metric] < bound
-    return failed
 
 
 def metric_stats(values: pd.Series, ok: pd.Series) -> dict[str, float]:
@@ -78,6 +67,7 @@ def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str
     row["p_diverge"], row["p_diverge_lo"], row["p_diverge_hi"] = proportion_interval(n_div, n)
     n_fail = int(fails_requirements(runs, requirements).sum())
     row["n_fail"] = n_fail
+    row.update(requirement_counts(runs, requirements))
     row["p_fail"], row["p_fail_lo"], row["p_fail_hi"] = proportion_interval(n_fail, n)
     row["success_lower_95"] = success_lower_bound(n_fail, n)
     for reliability, confidence in CLAIMS:
@@ -88,6 +78,18 @@ def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str
     if not random:
         row.update({k: np.nan for k in row if k.endswith(("_lo", "_hi", "_tol_95_95")) or k == "success_lower_95"})
     return row
+
+
+def requirement_counts(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str, int]:
+    """``n_not_judged``: the ok runs on which some requirement's metric is empty (not judged, so
+    neither a pass nor a failure of it); per requirement, ``n_fail_<key>`` (ok runs that broke it)
+    and ``n_not_judged_<key>``."""
+    unjudged = not_judged(runs, requirements)
+    out = {"n_not_judged": int(unjudged.any(axis=1).sum())}
+    for key, column in broken(runs, requirements).items():
+        out[f"n_fail_{key}"] = int(column.sum())
+        out[f"n_not_judged_{key}"] = int(unjudged[key].sum())
+    return out
 
 
 def summary(runs: pd.DataFrame, case_cols: list[str], requirements: dict[str, float],

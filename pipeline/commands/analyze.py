@@ -35,10 +35,14 @@ def write_analysis(store: Store, result: Analysis) -> list[Path]:
 
 
 def headline(result: Analysis) -> list[str]:
-    """A few lines a reviewer reads first: outcomes per case and the loops that miss margins."""
+    """A few lines a reviewer reads first: outcomes per case, the requirements some runs could not
+    be judged on and the loops that miss margins."""
     s = result.summary
     lines = [f"{result.name}: {len(result.runs)} runs in {len(s)} cases; "
              f"{int(s['n_diverged'].sum())} diverged, {int(s['n_error'].sum())} errors"]
+    for column in (c for c in s if c.startswith("n_not_judged_") and s[c].sum() > 0):
+        lines.append(f"{column.removeprefix('n_not_judged_')}: not judged on {int(s[column].sum())} runs, whose "
+                     "metric is empty (n_not_judged in summary.csv)")
     m = result.margins
     if not m.empty:
         per_loop = m.groupby("loop")["meets_requirement"].mean()

@@ -56,11 +56,15 @@ def fly(runs: list[Run], jobs: int) -> pd.DataFrame:
 
 def changes(reference: pd.DataFrame, coarse: pd.DataFrame) -> dict[str, float]:
     """Per metric: the largest |coarse - reference| over the sample over the largest |reference|
-    (a scale of the metric that a zero in one run cannot blow up); and how many runs changed status."""
+    (a scale of the metric that a zero in one run cannot blow up), NaN for a metric no run measured
+    at both rates (osc_tilt_deg below 40 s of flight); and how many runs changed status."""
     out: dict[str, float] = {}
     for m in METRIC_COLUMNS:
         ref, new = reference[m].to_numpy(float), coarse[m].to_numpy(float)
         both = np.isfinite(ref) & np.isfinite(new)
+        if not both.any():
+            out[m] = math.nan
+            continue
         scale = np.max(np.abs(ref[both]), initial=0.0)
         delta = np.max(np.abs(new[both] - ref[both]), initial=0.0)
         out[m] = 0.0 if delta == 0.0 else (delta / scale if scale > 0.0 else math.inf)

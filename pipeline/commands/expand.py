@@ -12,6 +12,7 @@ from pipeline.expand.runs import cases, estimated_seconds
 from pipeline.spec.designs import vertex_count
 from pipeline.spec.load import Spec
 from pipeline.spec.load import load_spec
+from pipeline.spec.unjudged import unjudged_notes
 
 
 def expand_study(spec_path: str | Path, jobs: int = 2, say: Print = print) -> pd.DataFrame:
@@ -69,4 +70,4 @@ def design_lines(spec: Spec) -> list[str]:
         first = f"its {corners} vertices, then " if corners else "no vertices (too many), "
         lines.append(f"worst case: {'maximize' if w.maximize else 'minimize'} {w.metric} over the box, "
                      f"{w.budget} runs per case: {first}differential evolution")
-    return lines + design_warnings(spec)
+    return lines + design_warnings(spec) + unjudged_notes(spec)

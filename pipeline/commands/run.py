@@ -17,6 +17,7 @@ from pipeline.execute.runner import execute
 from pipeline.expand.design import design_warnings
 from pipeline.expand.runs import case_label, cases, estimated_seconds, expand, run_ids
 from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
+from pipeline.spec.unjudged import unjudged_notes
 from pipeline.store.inventory import STATE_COLUMNS, Inventory, study_rows, take_inventory, version_rows
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
@@ -87,7 +88,7 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
     Runs are expanded as they are dispatched, so memory does not grow with the study.
     """
     spec = load_spec(spec_path)
-    for line in design_warnings(spec):
+    for line in design_warnings(spec) + unjudged_notes(spec):
         say(line)
     store = Store(store_dir or default_store(spec))
     with store.locked():

@@ -20,5 +20,6 @@ DIVERGENCE_CAUSES = {
 METRIC_NAMES = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
                 "final_err_m", "osc_tilt_deg", "status_code", "t_end_s")
 OSCILLATION_WINDOW_S = 20.0  # osc_tilt_deg: the tilt's spread over the last seconds flown
+OSCILLATION_MIN_FLOWN_S = 40.0  # and none (NaN) below this much flight: no steady part (MODEL.md, Oscillation)
 TRACE_COLUMNS = ("t", "x", "y", "z", "x_d", "y_d", "z_d", "phi", "theta", "psi",
                  "phi_d", "theta_d", "psi_d") + tuple(f"thrust_{i}" for i in range(8))

@@ -22,7 +22,8 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim import lanes as ln
-from pipeline.sim.codes import GROUNDED, LOST, METRIC_NAMES, NOT_FINITE, OSCILLATION_WINDOW_S, TILTED
+from pipeline.sim.codes import (GROUNDED, LOST, METRIC_NAMES, NOT_FINITE, OSCILLATION_MIN_FLOWN_S,
+                               OSCILLATION_WINDOW_S, TILTED)
 from pipeline.sim.controllers import Gains, attitude_loop, position_loop
 from pipeline.sim.dynamics import STATE_SIZE, Body, rk4_lane
 from pipeline.sim.estimator import SIZE as FILTER_SIZE
@@ -282,8 +283,10 @@ advance_perturbed = lane_steps(perturb=True)
 @njit(cache=True)
 def oscillation(tilts: np.ndarray, n_updates: int, steps_per_update: int, dt: float, flown: float) -> float:
     """osc_tilt_deg: sqrt 2 times the tilt's standard deviation over the attitude updates of the
-    last OSCILLATION_WINDOW_S seconds flown (the whole run if shorter): a sustained oscillation's
-    amplitude."""
+    last OSCILLATION_WINDOW_S seconds flown: a sustained oscillation's amplitude. NaN (empty) for a
+    run that flew less than OSCILLATION_MIN_FLOWN_S, whose last seconds are its start-up transient."""
+    if flown < OSCILLATION_MIN_FLOWN_S - 0.5 * dt:
+        return math.nan
     first = 0
     while first < n_updates and first * steps_per_update * dt < flown - OSCILLATION_WINDOW_S:
         first += 1

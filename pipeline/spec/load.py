@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import SpecError
-from pipeline.sim.codes import METRIC_NAMES
+from pipeline.sim.codes import METRIC_NAMES, OSCILLATION_MIN_FLOWN_S
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, ParamError, RunParams, parameter_fields
 from pipeline.spec.designs import (CLAIM_KEYS, DESIGN_TABLES, Correlation, RareEvent, Sensitivity, Stopping,
                                    WorstCase, check_box, check_one_design, columns, parse_correlations,
@@ -43,6 +43,7 @@ TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", "correl
 METRICS = [m for m in METRIC_NAMES if m != "status_code"]
 MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
 DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, "osc_tilt_deg_max": 3.0, **MARGIN_REQUIREMENTS}
+MEASURED_FROM_S = {"osc_tilt_deg": OSCILLATION_MIN_FLOWN_S}  # empty (NaN) for a run that flew less
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
@@ -347,6 +348,32 @@ def check_cases(path: Path, spec: Spec) -> None:
             raise SpecError(path, "traces.hz", f"must divide dynamics_hz = {hz}, got {spec.trace_hz}")
 
 
+def flight_durations(spec: Spec) -> list[float]:
+    """The duration_s of each case; a dispersed one as its least value (its 1e-12 quantile)."""
+    drawn = [d for d in spec.dispersions if d.name == "duration_s"]
+    if drawn:
+        return [float(drawn[0].ppf([1e-12])[0])] * len(spec.case_values())
+    return [RunParams(**case_params(spec.fixed, c)).duration_s for c in spec.case_values()]
+
+
+def check_measured(path: Path, spec: Spec) -> None:
+    """A design's metric must be measured on every run it reads: osc_tilt_deg is empty for a run
+    that flies less than 40 s (MODEL.md, "Oscillation"), which a search or an estimate cannot use."""
+    used = []
+    if spec.worst_case:
+        used.append((f"worst_case.{'maximize' if spec.worst_case.maximize else 'minimize'}", spec.worst_case.metric))
+    if spec.rare_event:
+        used += [("rare_event.failure", m) for m, _, _ in spec.rare_event.conditions]
+    if spec.stopping:
+        used += [(f"stopping.mean_halfwidth.{m}", m) for m, _ in spec.stopping.mean_halfwidth]
+    shortest = min(flight_durations(spec))
+    for key, metric in used:
+        if shortest < MEASURED_FROM_S.get(metric, 0.0):
+            raise SpecError(path, key, f"{metric} is empty for a run that flies less than "
+                                       f"{MEASURED_FROM_S[metric]:g} s, and some run here flies {shortest:g} s "
+                                       "(simulation.duration_s): fly longer, or use another metric")
+
+
 def load_spec(path: str | Path) -> Spec:
     """Read and validate a study spec; raises SpecError naming the file and the key."""
     path = Path(path)
@@ -381,6 +408,7 @@ def load_spec(path: str | Path) -> Spec:
                 parse_requirements(path, doc), trace_hz, trace_reps, parse_sampler(path, doc["study"]),
                 parse_correlations(path, doc, parsed), stopping, sensitivity, rare, worst)
     check_cases(path, spec)
+    check_measured(path, spec)
     for table in ("sensitivity", "rare_event"):  # a worst-case search just skips impossible vehicles
         if getattr(spec, table):
             check_box(path, table, parsed, [case_params(fixed, c) for c in spec.case_values()])

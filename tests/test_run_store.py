@@ -165,7 +165,30 @@ def test_a_corrupt_chunk_is_reported_then_set_aside_and_redone(tiny_spec, tmp_pa
     run_study(spec, store.root, **QUIET)
     assert store_status(store.root, say=lambda s: None)["corrupt_files"] == 0
     pd.testing.assert_frame_equal(sorted_rows(store.root), clean)
-    assert list(store.runs.glob("_corrupt.*"))
+    assert [p.name for p in store.quarantined.iterdir()] == [part.name]  # set aside whole, out of runs/
+    assert [p.name for p in store.runs.iterdir()] == [p.name for p in store.part_files()]
+
+
+def test_duckdb_and_polars_read_the_store_after_torn_chunks_are_set_aside(tiny_spec, tmp_path):
+    # a torn chunk used to stay in runs/ as _corrupt.<name>: pandas skips such a name, but duckdb
+    # ("No magic bytes found at end of file") and polars read every file their glob finds
+    import duckdb
+    import polars
+
+    spec = tiny_spec(replicates=2)
+    store = Store(tmp_path / "s")
+    run_study(spec, store.root, **QUIET)
+    part = store.part_files()[0]
+    part.write_bytes(part.read_bytes()[: part.stat().st_size // 2])  # torn mid-file
+    (store.runs / "_corrupt.part-old.parquet").write_bytes(b"PAR1 torn")  # as an older version hid one
+    out = []
+    run_study(spec, store.root, quiet=True, say=out.append)
+    assert sum("corrupt chunk" in line for line in out) == 2, out
+    assert sorted(p.name for p in store.quarantined.iterdir()) == sorted([part.name, "part-old.parquet"])
+    glob = f"{store.runs}/**/*.parquet"
+    assert duckdb.sql(f"SELECT count(*) FROM '{glob}'").fetchall() == [(8,)]
+    assert polars.scan_parquet(glob).select(polars.len()).collect().item() == 8
+    assert set(polars.read_parquet(glob)["run_id"]) == set(sorted_rows(store.root)["run_id"])
 
 
 def test_pandas_reads_the_store_without_project_code(tiny_spec, tmp_path):

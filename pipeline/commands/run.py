@@ -106,9 +106,11 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
         if change:
             say(change)
         store.remove_temporaries()
+        for path in store.move_hidden_corrupt():
+            say(f"corrupt chunk {path.name}, hidden in runs/ by an older version: moved to {path.parent}")
         stored = store.scan()
         for path, why in stored.corrupt:
-            say(f"corrupt chunk {path.name} ({why}): moved to {store.quarantine(path).name}; its runs are redone")
+            say(f"corrupt chunk {path.name} ({why}): moved to {store.quarantine(path)}; its runs are redone")
         where = {"dask": f"the dask cluster at {scheduler}", "loky": f"{jobs} worker process(es)"}.get(
             backend, f"{jobs} thread(s)")
         run_seconds = estimated_seconds(spec) / spec.replicates / len(cases(spec))

@@ -58,7 +58,11 @@ def store_status(store_dir: str | Path, say: Print = print) -> dict[str, int]:
     if inv.foreign:
         say(f"{inv.foreign} rows are no run of the frozen spec: not counted, not analyzed")
     for path, why in stored.corrupt:
-        say(f"corrupt chunk {path.name}: {why}; `pipeline run` will set it aside and redo its runs")
+        say(f"corrupt chunk {path.name}: {why}; `pipeline run` will set it aside in {store.quarantined} and "
+            "redo its runs")
+    for path in store.hidden_corrupt():
+        say(f"corrupt chunk {path.name}, hidden in runs/ by an older version (duckdb and polars read it): "
+            f"`pipeline run` will move it to {store.quarantined}")
     if spec.stopping:
         for line in stopping_lines(spec, store, version):
             say(line)

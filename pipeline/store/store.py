@@ -1,10 +1,13 @@
-"""The result store of one study (STUDIES.md): study.toml, runs/, traces/, analysis/.
+"""The result store of one study (STUDIES.md): study.toml, runs/, quarantine/, traces/, analysis/.
 
 Chunks are written to a hidden temporary name and renamed into place, so a
-crash at any instant leaves only whole files; hidden (. and _) files are
-skipped by pandas/pyarrow readers. A lock file keeps one ``pipeline run`` per
-store. study.toml records the code version that makes the rows; chunks of
-another version are moved to stale/ when a run redoes them.
+crash at any instant leaves only whole files (a temporary's name ends in .tmp,
+which no reader's glob of ``runs/**/*.parquet`` takes). A chunk that fails to
+read is moved whole to quarantine/, out of every reader's way (pandas skips
+names that start with _ or ., but duckdb and polars read every file a glob
+finds). A lock file keeps one ``pipeline run`` per store. study.toml records
+the code version that makes the rows; chunks of another version are moved to
+stale/ when a run redoes them.
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ from pipeline.version import CODE_VERSION, installed
 
 if TYPE_CHECKING:
     import pandas as pd
+
+
+LEGACY_CORRUPT = "_corrupt."  # how versions before quarantine/ hid a corrupt chunk inside runs/
 
 
 class StoredRow(NamedTuple):
@@ -57,6 +63,7 @@ class Store:
         self.traces = self.root / "traces"
         self.analysis = self.root / "analysis"
         self.stale = self.root / "stale"
+        self.quarantined = self.root / "quarantine"
         self.spec_path = self.root / "study.toml"
 
     def exists(self) -> bool:
@@ -138,10 +145,27 @@ class Store:
         return StoredRows(rows, corrupt)
 
     def quarantine(self, path: Path) -> Path:
-        """Hide a corrupt chunk from readers (kept for inspection as _corrupt.<name>)."""
-        target = path.with_name(f"_corrupt.{path.name}")
+        """Set a chunk that fails to read aside whole, in quarantine/ (kept for inspection, out of
+        runs/, so that no reader's glob meets it); its new path."""
+        self.quarantined.mkdir(parents=True, exist_ok=True)
+        target = self.quarantined / path.name
         os.replace(path, target)
         return target
+
+    def hidden_corrupt(self) -> list[Path]:
+        """Corrupt chunks an older version hid inside runs/ as ``_corrupt.<name>``, which duckdb and
+        polars still read (and fail on)."""
+        return sorted(self.runs.glob(f"{LEGACY_CORRUPT}*")) if self.runs.is_dir() else []
+
+    def move_hidden_corrupt(self) -> list[Path]:
+        """Move what ``hidden_corrupt`` finds to quarantine/ under its own name; their new paths."""
+        moved = []
+        for path in self.hidden_corrupt():
+            self.quarantined.mkdir(parents=True, exist_ok=True)
+            target = self.quarantined / path.name.removeprefix(LEGACY_CORRUPT)
+            os.replace(path, target)
+            moved.append(target)
+        return moved
 
     def set_aside(self, paths: list[Path]) -> None:
         """Move chunks out of runs/ into stale/ (kept, never deleted; no reader of runs/ sees them)."""

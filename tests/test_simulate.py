@@ -172,3 +172,17 @@ def test_a_state_that_is_not_finite_stops_the_run_uncounted():
     assert (r.status, r.cause) == ("diverged", "state not finite")
     assert r.metrics["t_end_s"] == pytest.approx(1 / 5000)  # the first step
     assert r.metrics["mse_z"] == 0.0 and r.metrics["max_err_m"] == 0.0  # the step is not counted
+
+
+def test_the_noise_draws_come_in_the_documented_order():
+    """docs/choices.md, "Noise draws": every update's 12 sensor normals, then every update's 8
+    thruster normals, from default_rng(seed); process noise continues from the same generator."""
+    from pipeline.sim.flight import prepare, timing
+
+    p = RunParams(duration_s=1.0, seed=5, sensor_snr_db=40.0, thruster_snr_db=40.0, noise_model="process")
+    lane = prepare(p, timing(p, 0))
+    rng = np.random.default_rng(5)
+    n = 10  # attitude updates in 1 s at 10 Hz
+    np.testing.assert_array_equal(lane["sensor_z"], rng.standard_normal((n, 12)))
+    np.testing.assert_array_equal(lane["thrust_z"], rng.standard_normal((n, 8)))
+    assert lane["rng"].bit_generator.state == rng.bit_generator.state  # where the process noise goes on

@@ -80,8 +80,9 @@ def timing(p: RunParams, trace_hz: float) -> Timing:
 
 def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
     """One run's row of each ``Batch`` field, and its generator. Noise comes from
-    ``numpy.random.default_rng(p.seed)``: 12 sensor then 8 thruster standard normals per attitude
-    update, drawn up front; then, for process noise, 9 normals per step, a block per update."""
+    ``numpy.random.default_rng(p.seed)``, drawn up front in two blocks: the sensor standard normals
+    of every attitude update (updates x 12), then the thrusters' (updates x 8); then, for process
+    noise, the kernel draws 9 normals per step from the same generator, a block per update."""
     engines = engine_set(p)
     n_updates = -(-t.n_steps // t.steps_per_attitude)
     rng = np.random.default_rng(p.seed)

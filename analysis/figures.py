@@ -1,7 +1,9 @@
 """Figures of a store's analysis (matplotlib, Agg, PNG): analogues of the paper's Figs. 3-5 and more.
 
 Each function draws one figure into ``folder`` and returns its path, or None
-when the store lacks what the figure needs.
+when the store lacks what the figure needs. A figure never pools the cases a
+study compares: what its axes do not show is a series of its own (a box, a
+line) or a panel per controller, and its legend names only what was flown.
 """
 
 from __future__ import annotations
@@ -31,6 +33,34 @@ def save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
+def flown_controllers(a: Analysis) -> list[str]:
+    """The controllers the study flew, in the paper's order."""
+    have = set(a.runs["controller"])
+    return [c for c in CONTROLLERS if c in have]
+
+
+def case_text(values: dict[str, object]) -> str:
+    """A legend's name of a case: its controller bare, then the other swept values."""
+    return ", ".join(str(v) if k == "controller" else f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                     for k, v in values.items())
+
+
+def series(table: pd.DataFrame, a: Analysis, shown: tuple[str, ...]) -> list[tuple[str, str, pd.DataFrame]]:
+    """(label, colour, rows) of each combination of the case columns a figure does not put on its
+    axes (``shown``), in the sweep's order (the summary's); the controller alone keeps its colour."""
+    keys = [c for c in a.case_cols if c not in shown and c in table]
+    if not keys:
+        return [("all runs", "tab:gray", table)]
+    out = []
+    for values in a.summary[keys].drop_duplicates().to_dict("records"):
+        rows = table[np.logical_and.reduce([(table[k] == v) | (table[k].isna() & pd.isna(v))
+                                            for k, v in values.items()])]
+        if not rows.empty:
+            colour = COLORS.get(str(values.get("controller"))) if keys == ["controller"] else None
+            out.append((case_text(values), colour or f"C{len(out) % 10}", rows))
+    return out
+
+
 def nearest(values: pd.Series, target: float) -> float:
     """The value of a swept column closest to ``target``."""
     u = np.unique(values.to_numpy(float))
@@ -45,10 +75,10 @@ def gains_mse(a: Analysis, folder: Path) -> Path | None:
     fig, axes = plt.subplots(2, 1, figsize=(7, 7))
     for ax, (sweep, fixed, target) in zip(axes, (("kp_xy", "kd_xy", 0.72), ("kd_xy", "kp_xy", 0.16))):
         at = nearest(s[fixed], target)
-        for c in CONTROLLERS:
-            d = s[(s["controller"] == c) & (s[fixed] == at)].sort_values(sweep)
-            ax.plot(d[sweep], d["mse_x_mean"], "o-", color=COLORS[c], label=c)
-            ax.fill_between(d[sweep], d["mse_x_mean_lo"], d["mse_x_mean_hi"], color=COLORS[c], alpha=0.25)
+        for label, colour, d in series(s[s[fixed] == at], a, ("kp_xy", "kd_xy")):
+            d = d.sort_values(sweep)
+            ax.plot(d[sweep], d["mse_x_mean"], "o-", color=colour, label=label)
+            ax.fill_between(d[sweep], d["mse_x_mean_lo"], d["mse_x_mean_hi"], color=colour, alpha=0.25)
         ax.set(xscale="log", yscale="log", xlabel=sweep, ylabel="MSE x (m^2), runs that ended ok",
                title=f"{sweep} swept at {fixed} = {at:g}")
         ax.legend(fontsize=8)
@@ -60,8 +90,10 @@ def stability_map(a: Analysis, folder: Path) -> Path | None:
     b = a.boundary
     if b.empty:
         return None
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
-    for ax, c in zip(axes, CONTROLLERS):
+    flown = flown_controllers(a)
+    fig, axes = plt.subplots(1, len(flown), figsize=(1 + 4 * len(flown), 4.2), sharey=True, squeeze=False)
+    axes = axes[0]
+    for ax, c in zip(axes, flown):
         d = b[b["controller"] == c]
         grid = d.pivot(index="kd_xy", columns="kp_xy", values="diverged")
         pred = d.pivot(index="kd_xy", columns="kp_xy", values="predicted_stable")
@@ -79,14 +111,16 @@ def stability_map(a: Analysis, folder: Path) -> Path | None:
 
 
 def kept_trace(a: Analysis, store: Path, controller: str, noisiest: bool) -> pd.DataFrame:
-    """The trace of replicate 0 of a controller at no noise (or at the lowest SNR with a trace)."""
+    """The trace of replicate 0 of a controller at no noise (or at the lowest SNR with a trace),
+    with its SNR and its case's label (``case``: the swept values it was flown with)."""
     runs = a.runs[(a.runs["controller"] == controller) & (a.runs["replicate"] == 0)]
     if "snr_db" in runs and runs["snr_db"].notna().any():
-        runs = runs.sort_values("snr_db", ascending=noisiest)
-    for run_id in runs["run_id"]:
-        t = traces(store, [run_id])
+        runs = runs.sort_values("snr_db", ascending=noisiest, kind="stable")
+    for _, run in runs.iterrows():
+        t = traces(store, [run["run_id"]])
         if len(t) > 1:
-            return t.assign(snr_db=float(runs.loc[runs["run_id"] == run_id, "snr_db"].iloc[0]))
+            values = {"controller": controller, **{c: run[c] for c in a.case_cols if c != "controller"}}
+            return t.assign(snr_db=float(run["snr_db"]), case=case_text(values))
     return pd.DataFrame()
 
 
@@ -98,7 +132,7 @@ def altitude_traces(a: Analysis, store: Path, folder: Path) -> Path | None:
         return None
     fig, ax = plt.subplots(figsize=(7, 3.6))
     for c, t in kept.items():
-        ax.plot(t["t"], t["z"], color=COLORS[c], label=f"{c} (SNR {t['snr_db'].iloc[0]:g} dB)")
+        ax.plot(t["t"], t["z"], color=COLORS[c], label=f"{t['case'].iloc[0]} (SNR {t['snr_db'].iloc[0]:g} dB)")
     ax.plot(t["t"], t["z_d"], "k--", lw=1, label="desired")
     ax.set(xlabel="t (s)", ylabel="z (m)", title="Altitude on the circle (velocity jump at t = 0)")
     ax.legend(fontsize=8)
@@ -113,8 +147,7 @@ def noisy_trajectory(a: Analysis, store: Path, folder: Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(5, 5))
     ax.plot(t["x_d"], t["y_d"], "k--", lw=1, label="desired")
     ax.plot(t["x"], t["y"], color=COLORS["weighted_geometric"], lw=1, label="flown")
-    ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal",
-           title=f"Weighted geometric, SNR {t['snr_db'].iloc[0]:g} dB")
+    ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title=f"{t['case'].iloc[0]}, SNR {t['snr_db'].iloc[0]:g} dB")
     ax.legend(fontsize=8)
     return save(fig, folder / "fig5_trajectory.png")
 
@@ -125,15 +158,16 @@ def mse_by_snr(a: Analysis, folder: Path) -> Path | None:
     if "snr_db" not in a.case_cols:
         return None
     levels = sorted(r["snr_db"].unique(), key=lambda v: -v)
-    fig, ax = plt.subplots(figsize=(9, 4))
-    width = 0.25
-    for k, c in enumerate(CONTROLLERS):
-        data = [r[(r["controller"] == c) & (r["snr_db"] == s)]["mse_z"].to_numpy() for s in levels]
-        pos = np.arange(len(levels)) + (k - 1) * width
+    groups = series(r, a, ("snr_db",))
+    fig, ax = plt.subplots(figsize=(max(9, 0.5 * len(levels) * len(groups)), 4))
+    width = 0.8 / len(groups)
+    for k, (label, colour, g) in enumerate(groups):
+        data = [g[g["snr_db"] == s]["mse_z"].to_numpy() for s in levels]
+        pos = np.arange(len(levels)) + (k - (len(groups) - 1) / 2) * width
         bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, showfliers=False)
         for box in bp["boxes"]:
-            box.set_facecolor(COLORS[c])
-        ax.plot([], [], color=COLORS[c], lw=6, label=c)
+            box.set_facecolor(colour)
+        ax.plot([], [], color=colour, lw=6, label=label)
     ax.set_xticks(range(len(levels)), ["none" if math.isinf(s) else f"{s:g}" for s in levels])
     ax.set(yscale="log", xlabel="SNR (dB)", ylabel="MSE z (m^2)", title="Vertical error against noise")
     ax.legend(fontsize=8)
@@ -149,7 +183,7 @@ def margins_scatter(a: Analysis, folder: Path) -> Path | None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, (loop, metric) in zip(axes, (("x", "mse_x"), ("z", "mse_z"))):
         d = joined[joined["loop"] == loop]
-        for c in CONTROLLERS:
+        for c in flown_controllers(a):
             e = d[(d["controller"] == c) & (d["status"] == "ok")]
             ax.scatter(e["pm_deg"], e[metric], s=6, alpha=0.5, color=COLORS[c], label=c)
         div = d[d["status"] == "diverged"]

@@ -78,9 +78,10 @@ def failure_section(a: Analysis) -> list[str]:
              md(top[[*a.case_cols, "parameter", "ks_stat", "p_value", "n_fail", "n_pass"]]), ""]
     q = a.quintiles
     if not q.empty:
-        t = q[["quintile", "n"]].copy()
+        t = q[[*a.case_cols, "parameter", "quintile", "n"]].copy()
         t["P(fail) [95% exact]"] = with_interval(q, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
-        lines += [f"### Failure rate per quintile of `{q['parameter'].iloc[0]}` (the strongest driver)", "",
+        lines += ["### Failure rate per quintile of each case's strongest driver", "",
+                  "Within each case apart (failure_by_quintile.csv): the quintiles of one case's runs.", "",
                   md(t), ""]
     return lines
 
@@ -151,7 +152,7 @@ def table1_section(a: Analysis) -> list[str]:
     if a.table1.empty:
         return []
     t1 = a.table1
-    t = t1[["controller", "noise", *(["noise_model"] if "noise_model" in t1 else []), "n"]].copy()
+    t = t1[["controller", "noise", *(c for c in ("noise_model", "duration_s") if c in t1), "n"]].copy()
     for axis in "xyz":
         m = f"mse_{axis}"
         t[f"MSE {axis} [95% CI]"] = with_interval(t1, m, f"{m}_lo", f"{m}_hi", m)

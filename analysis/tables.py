@@ -17,7 +17,7 @@ from analysis.stats.options import option_effects, paper_cases, snr_limits
 from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired
 from analysis.stats.summary import in_sweep_order, summary
-from analysis.stats.table1 import notes, table1
+from analysis.stats.table1 import flight_values, notes, table1
 from pipeline.expand.adaptive import progress, stored_rows
 from pipeline.expand.rare_event import in_failure_set
 from pipeline.expand.runs import cases as cases_of
@@ -48,7 +48,7 @@ class Analysis:
     gm_bands: pd.DataFrame = field(repr=False)
     boundary: pd.DataFrame = field(repr=False)
     failure_drivers: pd.DataFrame = field(repr=False)
-    quintiles: pd.DataFrame = field(repr=False)  # failure rate per quintile of the strongest driver
+    quintiles: pd.DataFrame = field(repr=False)  # per case: failure rate per quintile of its strongest driver
     sensitivity: pd.DataFrame = field(repr=False)
     stopping: pd.DataFrame = field(repr=False)  # [stopping]: where each case closed, and why
     rare_event: pd.DataFrame = field(repr=False)  # [rare_event]: p_fail per case, and its levels
@@ -88,7 +88,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     pairs = in_sweep_order(pd.concat([paired(runs, cases, "controller", m, controllers)
                                       for m in ("mse_x", "mse_y", "mse_z")], ignore_index=True),
                            doc.get("sweep")) if "controller" in cases else pd.DataFrame()
-    t1 = table1(paper_cases(summ, runs))
+    t1 = table1(paper_cases(summ, runs), flight_values(runs))
     dispersed = dispersed_columns(doc, runs)
     varied = dispersed + [c for c in cases if c in NUMERIC_SWEEPS]
     grid = {"kp_xy", "kd_xy"} <= set(cases)
@@ -101,7 +101,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         boundary=stability_boundary(runs, marg, osc_limit=req.get("osc_tilt_deg_max", 3.0)) if grid
         else pd.DataFrame(),
         failure_drivers=fail,
-        quintiles=by_quintile(runs, fail["parameter"].iloc[0], req) if not fail.empty else pd.DataFrame(),
+        quintiles=quintiles_per_case(runs, cases, fail, req),
         sensitivity=sobol_indices(runs, cases, design_columns(spec), spec.replicates, spec.seed)
         if spec.sensitivity else pd.DataFrame(),
         stopping=stopping_table(spec, runs) if spec.stopping else pd.DataFrame(),
@@ -109,6 +109,25 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         options=option_effects(runs, summ, cases) if not spec.adaptive else pd.DataFrame(),
         snr_limits=snr_limits(summ, cases) if not spec.adaptive else pd.DataFrame(),
         rare_metric=spec.rare_event.conditions[0][0] if spec.rare_event else "")
+
+
+def quintiles_per_case(runs: pd.DataFrame, case_cols: list[str], fail: pd.DataFrame,
+                       requirements: dict[str, float]) -> pd.DataFrame:
+    """failure_by_quintile.csv: within each case, the failure rate per quintile of that case's
+    strongest driver (``failure_drivers`` gives it first): the cases a study compares are never
+    pooled into one quintile."""
+    parts = []
+    groups = runs.groupby(case_cols, sort=False, dropna=False) if case_cols else [((), runs)]
+    for key, g in groups:
+        where = dict(zip(case_cols, key if isinstance(key, tuple) else (key,)))
+        drivers_here = fail
+        for column, value in where.items():
+            drivers_here = drivers_here[(drivers_here[column] == value)
+                                        | (drivers_here[column].isna() & pd.isna(value))]
+        if not drivers_here.empty:
+            q = by_quintile(g, drivers_here["parameter"].iloc[0], requirements)
+            parts.append(q.assign(**where)[[*case_cols, *q.columns]])
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
 
 
 def adaptive_tables(spec: Spec, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:

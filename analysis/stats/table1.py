@@ -17,14 +17,24 @@ PAPER = {
     ("weighted_geometric", 80.0): (2.97, 2.73, 17.77),
 }
 AXES = ("x", "y", "z")
+PAPER_DURATION_S = 100.0  # MODEL.md, "Timing": the paper's flights
+FLIGHT = ("noise_model", "duration_s")  # what a cell's runs were flown under, beside the paper's
 
 
-def table1(summary: pd.DataFrame) -> pd.DataFrame:
+def flight_values(runs: pd.DataFrame) -> dict[str, object]:
+    """The noise model and duration the runs share (``FLIGHT``); a value that varies is left out
+    (the summary then carries it as a case column, if it is swept)."""
+    return {c: runs[c].iloc[0] for c in FLIGHT if c in runs and len(runs) and runs[c].nunique() == 1}
+
+
+def table1(summary: pd.DataFrame, flight: dict[str, object] | None = None) -> pd.DataFrame:
     """Rows of the paper's cells found in a summary (needs controller and snr_db columns), per noise
     model when it is swept, with each cell's MSE z over the same controller's noise-free MSE z
-    (its interval from the mean's: the noise-free run is one experiment) beside the paper's."""
+    (its interval from the mean's: the noise-free run is one experiment) beside the paper's.
+    Every row says its noise model and duration: swept (a summary column) or ``flight``'s."""
     if not {"controller", "snr_db"} <= set(summary.columns):
         return pd.DataFrame()
+    summary = summary.assign(**{k: v for k, v in (flight or {}).items() if k not in summary})
     models = list(dict.fromkeys(summary["noise_model"])) if "noise_model" in summary else [None]
     rows = []
     for model in models:
@@ -36,7 +46,8 @@ def table1(summary: pd.DataFrame) -> pd.DataFrame:
                 continue
             s = hit.iloc[0]
             row = {"controller": controller, "noise": "none" if math.isinf(snr) else f"SNR {snr:g} dB",
-                   **({"noise_model": model} if model is not None else {}), "n": int(s["n"])}
+                   **({"noise_model": model} if model is not None else {}),
+                   **({"duration_s": float(s["duration_s"])} if "duration_s" in s else {}), "n": int(s["n"])}
             for axis, p in zip(AXES, paper):
                 m = f"mse_{axis}"
                 row[f"{m}"] = s[f"{m}_mean"]
@@ -58,8 +69,9 @@ def cell(t: pd.DataFrame, controller: str, noise: str, metric: str) -> float:
 
 
 def reading(t: pd.DataFrame) -> str | None:
-    """Which noise model's growth of MSE z matches the paper's, by the mean |log(ratio / paper's)|."""
-    if "noise_model" not in t:
+    """Which noise model's growth of MSE z matches the paper's, by the mean |log(ratio / paper's)|
+    (when the table has more than one)."""
+    if "noise_model" not in t or t["noise_model"].nunique() < 2:
         return None
     noisy = t[t["noise"] != "none"].dropna(subset=["ratio_z"])
     if noisy.empty:
@@ -91,18 +103,40 @@ def notes(t: pd.DataFrame) -> list[str]:
                f"(paper 3.40 > 0.39 > 0.06). The linear law ignores the tilt, so its vertical force "
                f"falls short by (1 - cos tilt); ours is {z['linear'] / z['weighted_geometric']:.1f}x the "
                f"weighted controller's (paper 57x).")
-    worse = [c for c in z if cell(t, c, "SNR 80 dB", "mse_z") > z[c]]
-    rel = max(cell(t, c, "SNR 80 dB", "mse_z") / z[c] for c in z)
-    first = t["noise_model"].iloc[0] if "noise_model" in t else "measurement"
-    out.append(f"Noise degrades all three: the direction {'agrees' if len(worse) == 3 else 'differs'} "
-               f"({len(worse)} of 3 grow); under the {first} model, at SNR 80 dB the vertical MSE grows by "
-               f"at most {(rel - 1) * 100:.3g}% here, against 4x to 300x in the paper. With the measurement "
-               "model's sigma = rms(signal) 10^(-SNR/20), 80 dB is 1e-4 of the signal (about 1 mm of position "
-               "noise): too little to matter; the process model (MODEL.md, noise models) puts the noise "
-               "into the flown state at every step instead.")
+    out.append(noise_note(t, z))
     if reading(t):
         out.append(reading(t))
+    if duration_note(t):
+        out.append(duration_note(t))
     out.append("Absolute values differ: the paper gives neither its vehicle nor its circle, and used one "
                "noise realisation per cell; these numbers are means over seeded replicates of MODEL.md's "
                "documented estimates, with 95% t intervals.")
     return out
+
+
+def noise_note(t: pd.DataFrame, z: dict[str, float]) -> str:
+    """How much noise degrades each controller's vertical error, under the noise model of the cells
+    ``cell`` reads (the table's first), and what that model does with an SNR."""
+    worse = [c for c in z if cell(t, c, "SNR 80 dB", "mse_z") > z[c]]
+    rel = max(cell(t, c, "SNR 80 dB", "mse_z") / z[c] for c in z)
+    model = t["noise_model"].iloc[0] if "noise_model" in t else "measurement"  # the contract's default
+    why = ("With the measurement model's sigma = rms(signal) 10^(-SNR/20), 80 dB is 1e-4 of the signal (about "
+           "1 mm of position noise): too little to matter; the process model (MODEL.md, noise models) puts "
+           "the noise into the flown state at every step instead." if model == "measurement" else
+           "The process model (MODEL.md, noise models) puts the noise into the flown state after every "
+           "dynamics step, where the controllers cannot tell it from the motion.")
+    return (f"Noise degrades all three: the direction {'agrees' if len(worse) == 3 else 'differs'} "
+            f"({len(worse)} of 3 grow); under the {model} model, at SNR 80 dB the vertical MSE grows by "
+            f"at most {(rel - 1) * 100:.3g}% here, against 4x to 300x in the paper. {why}")
+
+
+def duration_note(t: pd.DataFrame) -> str | None:
+    """What a flight of another length than the paper's 100 s does to the comparison, if it differs."""
+    if "duration_s" not in t:
+        return None
+    other = sorted({float(d) for d in t["duration_s"] if float(d) != PAPER_DURATION_S})
+    if not other:
+        return None
+    return (f"These flights last {', '.join(f'{d:g}' for d in other)} s, the paper's {PAPER_DURATION_S:g} s: an "
+            "MSE is a mean over the flight, so the start-up transient after the velocity jump at t = 0 weighs "
+            "more in a shorter one (and less in a longer one); the cells are not comparable number for number.")

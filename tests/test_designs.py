@@ -218,6 +218,12 @@ BAD = [
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
      "sensitivity", "second design"),
     (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[sensitivity]\nn = 16\n', "study.sampler", "second design"),
+    (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
+     "study.sampler", "cannot go with [stopping]"),
+    (HEAD + 'sampler = "sobol"\n' + DISPERSED + '[stopping]\nbatch = 16\nmax_replicates = 128\nclaim = '
+     '{ reliability = 0.9, confidence = 0.9 }\n', "study.sampler", "only part of its design"),
+    (HEAD + DISPERSED + '[worst_case]\nmaximize = "mse_z"\nminimize = "mse_x"\nbudget = 20\n',
+     "worst_case.minimize", "one goal"),
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n', "dispersions", "impossible vehicle"),
     (HEAD + 'replicates = 4\n' + DISPERSED + '[[correlation]]\nparams = ["mass_scale", "kp_z"]\nrho = 0.3\n',
      "correlation[0].params", "'kp_z' is not dispersed"),

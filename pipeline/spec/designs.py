@@ -324,7 +324,10 @@ def parse_worst_case(path: Path, doc: dict[str, Any], dispersions: tuple[Dispers
     if t is None:
         return None
     goals = [k for k in ("maximize", "minimize") if k in t]
-    if len(goals) != 1:
+    if len(goals) == 2:
+        raise SpecError(path, "worst_case.minimize", "is given beside maximize: a search has one goal, keep "
+                                                     "one of them")
+    if not goals:
         raise SpecError(path, "worst_case", "needs one of maximize = \"<metric>\" or minimize = \"<metric>\"")
     metric = t[goals[0]]
     if metric not in metrics:
@@ -346,14 +349,19 @@ def vertex_count(d: int) -> int:
 
 
 def check_one_design(path: Path, doc: dict[str, Any], study: dict[str, Any]) -> None:
-    """At most one design table, with no replicates given and the default sampler."""
+    """At most one design table, with no replicates given and the default sampler (a Latin hypercube
+    or Sobol' design is balanced only whole, which a [stopping] case that closes early never is)."""
     given = [t for t in DESIGN_TABLES if t in doc]
     if len(given) > 1:
         raise SpecError(path, given[1], f"is a second design beside [{given[0]}]; a spec uses one")
     if given and "replicates" in study:
         raise SpecError(path, "study.replicates", f"is not given with [{given[0]}]: the design decides how "
                                                   "many runs each case gets")
-    if given and given[0] != "stopping" and study.get("sampler", "random") != "random":
+    if given and given[0] == "stopping" and study.get("sampler", "random") != "random":
+        raise SpecError(path, "study.sampler", f"{study['sampler']!r} cannot go with [stopping]: a case that "
+                                               "closes early would use only part of its design, which is "
+                                               "balanced only whole; use the default sampler = \"random\"")
+    if given and study.get("sampler", "random") != "random":
         raise SpecError(path, "study.sampler", f"is a second design beside [{given[0]}], which chooses "
                                                "the points itself")
 

@@ -1,5 +1,6 @@
 """Running studies into the store: reproducibility, errors as data, the frozen spec, lock, corruption."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import pytest
 
 from conftest import cli, sorted_rows
 from pipeline.cli import main
+from pipeline.commands.expand import expand_study
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
 from pipeline.store.store import Store, StoreBusy
@@ -243,6 +245,32 @@ def test_expand_lists_cases_and_counts_and_writes_nothing(tiny_spec, tmp_path, m
     assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
+def test_expand_adds_the_first_compile_to_its_estimate_until_the_kernel_is_compiled(tiny_spec, tmp_path,
+                                                                                   monkeypatch):
+    # "estimated compute: 0.0 s" then took half a minute: the kernel's first compile
+    from pipeline.execute.worker import load_kernel
+
+    load_kernel()  # this code version's kernel is in its cache now
+    out = []
+    expand_study(tiny_spec(replicates=5), say=out.append)
+    assert out[-1].startswith("estimated compute: ") and "compile" not in out[-1], out[-1]
+    monkeypatch.setenv("LANDER_MC_CACHE", str(tmp_path / "fresh"))  # a machine that never compiled it
+    out.clear()
+    expand_study(tiny_spec(replicates=5), say=out.append)
+    assert "after about 30 s to compile the simulator" in out[-1] and str(tmp_path / "fresh") in out[-1]
+
+
+@pytest.mark.slow
+def test_no_run_s_wall_time_holds_the_kernel_s_first_compile(tiny_spec, tmp_path):
+    # the first batch's runs shared the compile: 22 s of wall_s against 0.004 s
+    env = {**os.environ, "LANDER_MC_CACHE": str(tmp_path / "fresh")}  # nothing compiled yet
+    done = subprocess.run([sys.executable, "-m", "pipeline.cli", "run", str(tiny_spec(replicates=8)), "--store",
+                           str(tmp_path / "s"), "--jobs", "1", "--quiet"], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert any((tmp_path / "fresh").rglob("kernel.fly-*.nbi"))  # it did compile
+    assert pd.read_parquet(tmp_path / "s" / "runs")["wall_s"].max() < 0.5
+
+
 @pytest.mark.parametrize("where", ["a file", "under a file", "a folder of other files", "not creatable"])
 def test_a_store_path_that_cannot_be_a_store_is_a_one_line_usage_error(tiny_spec, tmp_path, where):
     spec = tiny_spec(replicates=1)
@@ -348,3 +376,13 @@ def test_a_batch_that_raises_is_flown_run_by_run_so_only_the_failing_run_is_an_e
     assert 0 < heavy.sum() < len(clean)
     assert (rows.loc[heavy, "error"] == "MemoryError: no room for this lane").all()
     pd.testing.assert_frame_equal(rows[~heavy], clean[~heavy])
+
+
+def test_a_study_whose_stderr_is_no_terminal_prints_progress_lines(tiny_spec, tmp_path, capsys):
+    # piped to a file, the bar printed nothing between the study's first line and its table
+    run_study(tiny_spec(replicates=50), tmp_path / "s", quiet=False, say=lambda s: None)
+    lines = capsys.readouterr().err.splitlines()
+    done = [int(line.split(" of ")[0]) for line in lines]
+    assert all(line.endswith(" s") and " of 200 runs (" in line for line in lines), lines
+    assert 5 <= len(done) <= 21 and done == sorted(set(done)) and done[-1] == 200
+    assert all(b - a >= 10 for a, b in zip(done, done[1:-1]))  # a line per 5% (or 10 s), not per batch

@@ -13,6 +13,9 @@ from pipeline.spec.designs import vertex_count
 from pipeline.spec.load import Spec
 from pipeline.spec.load import load_spec
 from pipeline.spec.unjudged import unjudged_notes
+from pipeline.version import CODE_VERSION, cache_base
+
+COMPILE_SECONDS = 30  # the kernel's first compile (README; python benchmarks/bench_sim.py: 25 to 30 s)
 
 
 def expand_study(spec_path: str | Path, jobs: int = 2, say: Print = print) -> pd.DataFrame:
@@ -37,8 +40,27 @@ def expand_study(spec_path: str | Path, jobs: int = 2, say: Print = print) -> pd
     say(f"dispersions: {dispersed}")
     for line in design_lines(spec):
         say(line)
-    say(f"estimated compute: {seconds:.1f} s on one core, {seconds / jobs:.1f} s on {jobs} cores")
+    say(f"estimated compute: {duration(seconds)} on one core, {duration(seconds / jobs)} on {jobs} cores"
+        + ("" if kernel_compiled() else f", after about {COMPILE_SECONDS} s to compile the simulator: no "
+           f"compiled kernel of code version {CODE_VERSION} in {kernel_cache()} yet"))
     return table
+
+
+def duration(seconds: float) -> str:
+    """A time estimate in words a reader takes in at once (two significant digits, minutes, hours)."""
+    if seconds < 60:
+        return f"{seconds:.2g} s"
+    return f"{seconds / 60:.2g} min" if seconds < 3600 else f"{seconds / 3600:.2g} h"
+
+
+def kernel_cache() -> Path:
+    """numba's cache folder of this code version (``pipeline.version.guard_compiled_cache``)."""
+    return cache_base() / f"numba-{CODE_VERSION}"
+
+
+def kernel_compiled() -> bool:
+    """True when that folder holds the compiled kernel (numba's index of ``kernel.fly``)."""
+    return any(kernel_cache().rglob("kernel.fly-*.nbi"))
 
 
 def design_lines(spec: Spec) -> list[str]:

@@ -10,17 +10,15 @@ from __future__ import annotations
 import itertools
 import math
 import os
-import sys
 import time
 from contextlib import ExitStack
 from typing import TYPE_CHECKING, Iterable, Iterator
 
 from joblib import Parallel, delayed, parallel_config
-from tqdm import tqdm
-
 from threadpoolctl import threadpool_limits
 
 from pipeline.execute import interrupts
+from pipeline.execute.progress import progress
 from pipeline.execute.tasks import run_batch, run_batch_here
 from pipeline.expand.run import Run
 from pipeline.sim.lanes import W
@@ -109,9 +107,7 @@ def execute(runs: Iterable[Run], n_runs: int, run_seconds: float, store: Store, 
     written, then KeyboardInterrupt (``interrupts.flying``)."""
     writer = ChunkWriter(store)
     size = batch_size(n_runs, run_seconds, jobs)
-    show = not quiet and sys.stderr.isatty()
-    with interrupts.flying() as interrupted, ExitStack() as stack, \
-            tqdm(total=n_runs, unit="run", disable=not show, smoothing=0.05) as bar:
+    with interrupts.flying() as interrupted, ExitStack() as stack, progress(n_runs, quiet) as bar:
         backend_config(stack, backend, jobs, scheduler)
         todo = itertools.takewhile(lambda _: not interrupted(), batches(runs, size))
         if backend == "threads":

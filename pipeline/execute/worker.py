@@ -13,6 +13,7 @@ from threadpoolctl import threadpool_limits
 from pipeline.expand.run import Run
 from pipeline.sim.kernel import Timing
 from pipeline.sim.flight import fly_prepared, prepare, timing
+from pipeline.sim.params import RunParams
 from pipeline.store.row import run_row
 
 if TYPE_CHECKING:
@@ -49,9 +50,28 @@ def simulate_runs(runs: list[Run], trace_hz: int) -> list[Outcome]:
     return [outcomes[run.run_id] for run in runs]
 
 
+_loaded = threading.Event()  # this process has the compiled kernel
+
+
+def load_kernel() -> None:
+    """Load (or compile, ~30 s the first time) the kernel with a run too short to time: the first
+    batch's ``wall_s`` would otherwise hold it."""
+    if not _loaded.is_set():
+        fly_prepared(*tiny_run())
+        _loaded.set()
+
+
+def tiny_run() -> tuple[Timing, list[dict]]:
+    """A run of one dynamics step, prepared: what loads the kernel."""
+    p = RunParams(duration_s=1.0 / RunParams().dynamics_hz)
+    t = timing(p, 0)
+    return t, [prepare(p, t)]
+
+
 def fly_group(t: Timing, group: list[tuple[Run, dict]]) -> dict[str, Outcome]:
     """The outcomes of prepared runs of one timing; if the batch raises, its runs are flown one
     by one, so that only a run that fails alone is an error."""
+    load_kernel()
     start = time.perf_counter()
     try:
         results = fly_prepared(t, [lane for _, lane in group])

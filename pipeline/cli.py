@@ -16,10 +16,15 @@ from pipeline.execute import interrupts
 from pipeline.execute.tasks import start_warmup
 
 
+EPILOG = ("The spec format, the result store and these commands: docs/spec.md in the repository. "
+          "Exit status: 0 done, 2 a bad spec or usage (nothing written), 1 anything else "
+          "(an interrupted run included: run it again to resume).")
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser with one sub-command per stage a user touches."""
     p = argparse.ArgumentParser(prog="pipeline", description="Monte Carlo robustness studies of the "
-                                "descent vehicle's flight controllers.")
+                                "descent vehicle's flight controllers.", epilog=EPILOG)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="run what the store is missing; print a summary table",
@@ -33,7 +38,7 @@ def parser() -> argparse.ArgumentParser:
                      help="threads: threads of this process (the kernel releases the GIL); loky: worker "
                           "processes on this machine; dask: an existing dask.distributed cluster")
     run.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="the dask scheduler (with --backend dask)")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--quiet", action="store_true", help="no progress bar (or lines, off a terminal)")
     run.add_argument("--rerun-stale", action="store_true",
                      help="the store holds rows of another code version: set them aside (STORE/stale/) "
                           "and redo them")

@@ -47,6 +47,9 @@ def summary_section(a: Analysis) -> list[str]:
     t["mse_z 95/95 upper bound"] = s["mse_z_tol_95_95"].map(fmt)
     t["P(fail) [95% exact]"] = with_interval(s, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
     t["success >= (95%, one-sided)"] = s["success_lower_95"].map(fmt)
+    unjudged = [c.removeprefix("n_not_judged_") for c in s if c.startswith("n_not_judged_") and s[c].sum() > 0]
+    if unjudged:
+        t["not judged"] = s["n_not_judged"]
     req = ", ".join(f"{k} = {v:g}" for k, v in a.requirements.items() if not k.startswith(("gm_", "pm_")))
     need = int(s["runs_for_99.73_90"].iloc[0]) if "runs_for_99.73_90" in s else 0
     claims = int(s["claim_99.73_90"].sum()) if "claim_99.73_90" in s else 0
@@ -64,6 +67,9 @@ def summary_section(a: Analysis) -> list[str]:
             "values carry no interval. The 95/95 upper bound is the order statistic that covers 95% of "
             "runs with 95% confidence (Wilks; empty below 59 runs, inf when it falls on a run that did not "
             "end ok; `<metric>_tol_95_95` in summary.csv)."
+            + (f" Not judged: the ok runs on which {', '.join(unjudged)} could not be judged, their metric "
+               "being empty (osc_tilt_deg below 40 s of flight); they count as neither passes nor failures of "
+               "it, and are judged on the other requirements." if unjudged else "")
             + sample, "", md(t), ""]
 
 

@@ -61,7 +61,8 @@ def pipeline_in(copy: Path, cache: Path):
 
 def test_an_edited_callee_runs_its_new_code_and_makes_the_store_stale(tmp_path):
     copy = tmp_path / "src"
-    shutil.copytree(REPO / "pipeline", copy / "pipeline", ignore=shutil.ignore_patterns("__pycache__"))
+    for package in ("pipeline", "analysis"):  # run's summary table judges requirements with analysis.stats
+        shutil.copytree(REPO / package, copy / package, ignore=shutil.ignore_patterns("__pycache__"))
     spec = tmp_path / "one.toml"
     spec.write_text(ONE_RUN)
     store = tmp_path / "store"

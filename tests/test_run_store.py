@@ -248,9 +248,9 @@ def test_expand_lists_cases_and_counts_and_writes_nothing(tiny_spec, tmp_path, m
 def test_expand_adds_the_first_compile_to_its_estimate_until_the_kernel_is_compiled(tiny_spec, tmp_path,
                                                                                    monkeypatch):
     # "estimated compute: 0.0 s" then took half a minute: the kernel's first compile
-    from pipeline.execute.worker import load_kernel
+    from pipeline.execute.worker import ensure_kernel
 
-    load_kernel()  # this code version's kernel is in its cache now
+    ensure_kernel()  # this code version's kernel is in its cache now
     out = []
     expand_study(tiny_spec(replicates=5), say=out.append)
     assert out[-1].startswith("estimated compute: ") and "compile" not in out[-1], out[-1]

@@ -115,7 +115,9 @@ def execute(runs: Iterable[Run], n_runs: int, run_seconds: float, store: Store, 
         else:
             parent = os.getpid() if backend == "loky" else None  # dask workers outlive a client
             tasks = (delayed(run_batch)(b, trace_hz, parent) for b in todo)
-        results = Parallel(return_as="generator_unordered")(tasks)
+        # one task per dispatch (its size is chosen above): joblib's automatic grouping of quick tasks
+        # would put more runs in flight, which a Ctrl-C then waits for
+        results = Parallel(return_as="generator_unordered", batch_size=1)(tasks)
         try:
             for outcomes in results:
                 writer.add(outcomes)

@@ -41,21 +41,19 @@ def run_batch_here(runs: list[Run], trace_hz: int) -> list[Outcome]:
 def load_kernel() -> None:
     """Import the worker code and load the compiled kernel into this process; then the store
     reader's modules (pyarrow.dataset and pandas, for the summary), which no run waits for."""
-    from pipeline.execute import worker  # noqa: F401  (what run_batch_here imports)
-    from pipeline.sim import RunParams, simulate
+    from pipeline.execute.worker import ensure_kernel  # what run_batch_here imports
 
-    simulate(RunParams(duration_s=0.01))
+    ensure_kernel()
     import pandas  # noqa: F401
     import pyarrow.dataset  # noqa: F401
 
 
 def warm(parent: int) -> None:
     """In a worker: tie it to its parent, import the worker code and load the kernel."""
-    from pipeline.execute.worker import tie_to_parent
-    from pipeline.sim import RunParams, simulate
+    from pipeline.execute.worker import ensure_kernel, tie_to_parent
 
     tie_to_parent(parent)
-    simulate(RunParams(duration_s=0.01))
+    ensure_kernel()
 
 
 def start_warmup(backend: str, jobs: int) -> threading.Thread | None:

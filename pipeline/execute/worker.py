@@ -53,9 +53,9 @@ def simulate_runs(runs: list[Run], trace_hz: int) -> list[Outcome]:
 _loaded = threading.Event()  # this process has the compiled kernel
 
 
-def load_kernel() -> None:
-    """Load (or compile, ~30 s the first time) the kernel with a run too short to time: the first
-    batch's ``wall_s`` would otherwise hold it."""
+def ensure_kernel() -> None:
+    """Load (or compile, ~30 s the first time) the kernel once per process, with a run too short
+    to time: the first batch's ``wall_s`` would otherwise hold it."""
     if not _loaded.is_set():
         fly_prepared(*tiny_run())
         _loaded.set()
@@ -71,7 +71,7 @@ def tiny_run() -> tuple[Timing, list[dict]]:
 def fly_group(t: Timing, group: list[tuple[Run, dict]]) -> dict[str, Outcome]:
     """The outcomes of prepared runs of one timing; if the batch raises, its runs are flown one
     by one, so that only a run that fails alone is an error."""
-    load_kernel()
+    ensure_kernel()
     start = time.perf_counter()
     try:
         results = fly_prepared(t, [lane for _, lane in group])

@@ -113,7 +113,7 @@ def assert_interrupted_then_resumes(spec: Path, store: Store, expected: pd.DataF
     pd.testing.assert_frame_equal(sorted_rows(store.root), expected)
 
 
-@pytest.mark.parametrize("moment", ["locked", "chunk"])
+@pytest.mark.parametrize("moment", ["chunk", pytest.param("locked", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_ctrl_c_stops_the_command_and_a_rerun_gives_the_clean_rows(long_clean, tmp_path, jobs, moment):
     spec, expected = long_clean
@@ -128,8 +128,8 @@ def test_ctrl_c_stops_the_command_and_a_rerun_gives_the_clean_rows(long_clean, t
 def test_ctrl_c_while_runs_fly_stops_the_study_after_its_batches_in_flight(clean, tmp_path, monkeypatch, jobs,
                                                                           chunks):
     # at --jobs 1 the runs fly in the main thread, where a KeyboardInterrupt raised inside one of
-    # numba's callbacks (9 times in 10) came out as a SystemError: the worker took it for a failing
-    # batch, flew its runs again one by one, and the study went on to its end
+    # numba's callbacks around the kernel came out as a SystemError: the worker took it for a
+    # failing batch, flew its runs again one by one, and the study went on to its end
     monkeypatch.setattr(runner, "CHUNK_ROWS", 100)  # a chunk about every batch: moments to choose from
     spec, expected = clean
     store = Store(tmp_path / "s")

@@ -28,7 +28,8 @@ def test_the_spec_reference_names_every_key_a_spec_takes():
     keys |= STUDY_KEYS | set(STOPPING_KEYS) | set(RARE_EVENT_KEYS) | set(WORST_CASE_KEYS)
     missing = sorted(k for k in keys if f"`{k}`" not in SPEC)
     assert not missing, f"docs/spec.md does not name {missing}"
-    assert all(f"`[{t}]`" in SPEC for t in (*DESIGN_TABLES, "requirements", "traces", "sweep", "dispersions"))
+    tables = (*DESIGN_TABLES, "requirements", "traces", "sweep", "dispersions", "verify")
+    assert all(f"`[{t}]`" in SPEC for t in tables)
 
 
 def test_the_spec_reference_names_every_command_and_option():
@@ -44,3 +45,4 @@ def test_pipeline_help_names_the_reference_and_the_exit_codes():
         main(["--help"])
     text = " ".join(out.getvalue().split())
     assert "docs/spec.md" in text and "0 done, 2 a bad spec or usage" in text and "1 anything else" in text
+    assert "3 `verify --strict`" in text

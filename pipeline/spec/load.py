@@ -11,7 +11,7 @@ import itertools
 import math
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +19,9 @@ from pipeline.errors import SpecError
 from pipeline.sim.codes import METRIC_NAMES, OSCILLATION_MIN_FLOWN_S
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, ParamError, RunParams, parameter_fields
 from pipeline.spec.designs import (CLAIM_KEYS, DESIGN_TABLES, Correlation, RareEvent, Sensitivity, Stopping,
-                                   WorstCase, check_box, check_one_design, columns, parse_correlations,
+                                   WorstCase, check_box, check_one_design, columns, fraction, parse_correlations,
                                    parse_rare_event, parse_sampler, parse_sensitivity, parse_stopping,
-                                   parse_worst_case)
+                                   parse_worst_case, table_of)
 from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 
 PARAMS = parameter_fields()
@@ -39,12 +39,20 @@ STUDY_KEYS = {"name", "description", "seed", "replicates", "sampler"}
 TRACE_KEYS = {"hz", "replicates"}
 PROVENANCE = "provenance"  # what a store records of the code (study.toml); ignored in a spec
 TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", "correlation", *DESIGN_TABLES,
-              PROVENANCE, *PARAM_TABLES]
+              "verify", PROVENANCE, *PARAM_TABLES]
 METRICS = [m for m in METRIC_NAMES if m != "status_code"]
 MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
 DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, "osc_tilt_deg_max": 3.0, **MARGIN_REQUIREMENTS}
 MEASURED_FROM_S = {"osc_tilt_deg": OSCILLATION_MIN_FLOWN_S}  # empty (NaN) for a run that flew less
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+@dataclass(frozen=True)
+class Verify:
+    """[verify]: the reliability `pipeline verify` checks and the confidence of its statements."""
+
+    reliability: float = 0.99
+    confidence: float = 0.95
 
 
 @dataclass(frozen=True)
@@ -68,6 +76,7 @@ class Spec:
     sensitivity: Sensitivity | None = None  # then replicates = n (d + 2), the Saltelli design's rows
     rare_event: RareEvent | None = None  # then replicates = its most runs per case
     worst_case: WorstCase | None = None  # then replicates = budget
+    verify: Verify = Verify()  # what `pipeline verify` checks (a [stopping] claim's own, when it has one)
 
     @property
     def adaptive(self) -> bool:
@@ -239,6 +248,20 @@ def parse_requirements(path: Path, doc: dict[str, Any]) -> dict[str, float]:
     return out
 
 
+def parse_verify(path: Path, doc: dict[str, Any], stopping: Stopping | None) -> Verify:
+    """[verify]: reliability and confidence, each in (0, 1). A [stopping] claim is judged by its
+    design at its own reliability and confidence: they are the default, and [verify] may not differ."""
+    table = table_of(path, doc, "verify", tuple(f.name for f in fields(Verify))) or {}
+    claim = dict(zip(CLAIM_KEYS, stopping.claim)) if stopping and stopping.claim else {}
+    values = {**asdict(Verify()), **claim}
+    for key, value in table.items():
+        values[key] = fraction(path, f"verify.{key}", value)
+        if key in claim and values[key] != claim[key]:
+            raise SpecError(path, f"verify.{key}", f"is {value!r}, but the [stopping] claim, which its design "
+                                                   f"judges, has {claim[key]!r}; give one value")
+    return Verify(**values)
+
+
 def parse_study(path: Path, doc: dict[str, Any]) -> tuple[str, str, int, int]:
     """[study]: name (a plain folder name), description, seed and replicates."""
     study = doc.get("study")
@@ -406,7 +429,8 @@ def load_spec(path: str | Path) -> Spec:
         replicates = worst.budget
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
                 parse_requirements(path, doc), trace_hz, trace_reps, parse_sampler(path, doc["study"]),
-                parse_correlations(path, doc, parsed), stopping, sensitivity, rare, worst)
+                parse_correlations(path, doc, parsed), stopping, sensitivity, rare, worst,
+                parse_verify(path, doc, stopping))
     if spec.sensitivity and spec.correlations:
         c = spec.correlations[0]
         raise SpecError(path, "correlation", f"correlates {c.a} and {c.b}, but [sensitivity]'s Saltelli estimator "
@@ -459,6 +483,7 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
         w = spec.worst_case
         doc["worst_case"] = {"maximize" if w.maximize else "minimize": w.metric, "budget": w.budget}
     doc["requirements"] = dict(spec.requirements)
+    doc["verify"] = asdict(spec.verify)
     doc["traces"] = {"hz": spec.trace_hz, "replicates": spec.trace_replicates}
     return doc
 

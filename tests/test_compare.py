@@ -19,6 +19,7 @@ from scipy import stats
 
 from analysis.comparison import compare, pairing
 from analysis.stats.differences import mcnemar_exact, newcombe_paired, newcombe_unpaired
+from analysis.stats.summary import METRICS
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.spec.load import load_spec
@@ -190,7 +191,7 @@ def test_two_code_versions_compare_and_both_are_named(stores, tmp_path, capsys):
     assert f"code version {version}" in out and "code version 0123456789ab" in out
     written = pd.read_csv(tmp_path / "out" / "compare.csv", dtype={"base_version": str, "cand_version": str})
     assert set(written["base_version"]) == {version} and set(written["cand_version"]) == {"0123456789ab"}
-    assert written["paired"].all() and len(written) == 2 * 7
+    assert written["paired"].all() and len(written) == 2 * len(METRICS)  # two cases, every metric
 
 
 def test_stores_of_different_questions_or_a_missing_store_exit_2_and_write_nothing(stores, tmp_path, capsys):

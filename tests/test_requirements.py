@@ -3,6 +3,7 @@ metric is not judged (counted apart), never a silent pass or failure (MODEL.md, 
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -82,3 +83,11 @@ def test_a_design_that_reads_an_empty_metric_is_refused(tmp_path, monkeypatch, d
             '[dispersions]\nmass_scale = { dist = "uniform", low = 0.9, high = 1.1 }\n' + design)
     assert_refused(tmp_path, text, key, "osc_tilt_deg is empty for a run that flies less than 40 s")
 
+
+
+def test_verify_says_that_a_requirement_on_a_metric_no_run_measured_is_not_judged():
+    from analysis.stats.verdicts import metric_verdict
+
+    for random in (True, False):  # "0 runs are too few for a tolerance bound" said nothing of why
+        v = metric_verdict(np.full(60 if random else 1, np.nan), 3.0, True, 0.95, random)
+        assert (v.verdict, v.n) == ("undecided", 0) and v.note.startswith("not judged"), v

@@ -26,10 +26,10 @@ name = "{name}"
 seed = 5
 replicates = 60
 [simulation]
-duration_s = 2.0
+duration_s = 40.0
 [controller]
 kind = "linear"
-"""
+"""  # 40 s: the shortest flight that measures osc_tilt_deg (MODEL.md, "Oscillation")
 LENIENT = """
 [requirements]
 mse_z_max = 1.0

@@ -70,7 +70,8 @@ def metric_verdict(values: np.ndarray, limit: float, upper: bool, confidence: fl
     side = "above" if upper else "below"
     if not random:
         if len(x) == 0:
-            return Verdict(UNDECIDED, math.nan, 1.0, 0, "the one run (no random input)", "the run did not measure it")
+            return Verdict(UNDECIDED, math.nan, 1.0, 0, "the one run (no random input)",
+                           "not judged: the run did not measure it (osc_tilt_deg is empty below 40 s of flight)")
         v = float(sign * x[0])
         return Verdict(VERIFIED if sign * v <= sign * limit else REFUTED, v, 1.0, 1, "the one run (no random input)")
     bound = tolerance_bound(x, COVERAGE, confidence)
@@ -80,7 +81,8 @@ def metric_verdict(values: np.ndarray, limit: float, upper: bool, confidence: fl
     low = quantile_lower_bound(x, COVERAGE, confidence)
     if low > sign * limit:
         return Verdict(REFUTED, sign * low, confidence, len(x), f"over 5% of runs {side} bound (order statistic)")
-    note = (f"{len(x)} runs are too few for a 95% tolerance bound at {confidence:g}" if math.isnan(bound) else
+    note = ("not judged: no run measured it (osc_tilt_deg is empty below 40 s of flight)" if len(x) == 0 else
+            f"{len(x)} runs are too few for a 95% tolerance bound at {confidence:g}" if math.isnan(bound) else
             "the bound falls on a run that did not end ok" if math.isinf(bound) else "")
     return Verdict(UNDECIDED, sign * bound, confidence, len(x), f"95% of runs {'below' if upper else 'above'} bound "
                                                                "(order statistic)", note)

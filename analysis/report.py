@@ -47,6 +47,9 @@ def summary_section(a: Analysis) -> list[str]:
     t["mse_z 95/95 upper bound"] = s["mse_z_tol_95_95"].map(fmt)
     t["P(fail) [95% exact]"] = with_interval(s, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
     t["success >= (95%, one-sided)"] = s["success_lower_95"].map(fmt)
+    unjudged = [c.removeprefix("n_not_judged_") for c in s if c.startswith("n_not_judged_") and s[c].sum() > 0]
+    if unjudged:
+        t["not judged"] = s["n_not_judged"]
     req = ", ".join(f"{k} = {v:g}" for k, v in a.requirements.items() if not k.startswith(("gm_", "pm_")))
     need = int(s["runs_for_99.73_90"].iloc[0]) if "runs_for_99.73_90" in s else 0
     claims = int(s["claim_99.73_90"].sum()) if "claim_99.73_90" in s else 0
@@ -64,6 +67,9 @@ def summary_section(a: Analysis) -> list[str]:
             "values carry no interval. The 95/95 upper bound is the order statistic that covers 95% of "
             "runs with 95% confidence (Wilks; empty below 59 runs, inf when it falls on a run that did not "
             "end ok; `<metric>_tol_95_95` in summary.csv)."
+            + (f" Not judged: the ok runs on which {', '.join(unjudged)} could not be judged, their metric "
+               "being empty (osc_tilt_deg below 40 s of flight); they count as neither passes nor failures of "
+               "it, and are judged on the other requirements." if unjudged else "")
             + sample, "", md(t), ""]
 
 
@@ -78,9 +84,10 @@ def failure_section(a: Analysis) -> list[str]:
              md(top[[*a.case_cols, "parameter", "ks_stat", "p_value", "n_fail", "n_pass"]]), ""]
     q = a.quintiles
     if not q.empty:
-        t = q[["quintile", "n"]].copy()
+        t = q[[*a.case_cols, "parameter", "quintile", "n"]].copy()
         t["P(fail) [95% exact]"] = with_interval(q, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
-        lines += [f"### Failure rate per quintile of `{q['parameter'].iloc[0]}` (the strongest driver)", "",
+        lines += ["### Failure rate per quintile of each case's strongest driver", "",
+                  "Within each case apart (failure_by_quintile.csv): the quintiles of one case's runs.", "",
                   md(t), ""]
     return lines
 
@@ -156,7 +163,7 @@ def table1_section(a: Analysis) -> list[str]:
     if a.table1.empty:
         return []
     t1 = a.table1
-    t = t1[["controller", "noise", *(["noise_model"] if "noise_model" in t1 else []), "n"]].copy()
+    t = t1[["controller", "noise", *(c for c in ("noise_model", "duration_s") if c in t1), "n"]].copy()
     for axis in "xyz":
         m = f"mse_{axis}"
         t[f"MSE {axis} [95% CI]"] = with_interval(t1, m, f"{m}_lo", f"{m}_hi", m)

@@ -13,15 +13,20 @@ from contextlib import contextmanager
 from typing import Any, Callable, Iterator, NoReturn
 
 from pipeline.errors import RUN_ERRORS, USAGE_ERRORS, SpecError
+from pipeline.execute import interrupts
 from pipeline.execute.tasks import start_warmup
 
 NOT_VERIFIED = 3  # `verify --strict`: a requirement refuted or undecided
+EPILOG = ("The spec format, the result store and these commands: docs/spec.md in the repository. "
+          f"Exit status: 0 done, 2 a bad spec or usage (nothing written), {NOT_VERIFIED} `verify --strict` found "
+          "a requirement refuted or undecided, 1 anything else (an interrupted run included: run it again "
+          "to resume).")
 
 
 def parser() -> argparse.ArgumentParser:
     """The argument parser with one sub-command per stage a user touches."""
     p = argparse.ArgumentParser(prog="pipeline", description="Monte Carlo robustness studies of the "
-                                "descent vehicle's flight controllers.")
+                                "descent vehicle's flight controllers.", epilog=EPILOG)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="run what the store is missing; print a summary table",
@@ -35,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
                      help="threads: threads of this process (the kernel releases the GIL); loky: worker "
                           "processes on this machine; dask: an existing dask.distributed cluster")
     run.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="the dask scheduler (with --backend dask)")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--quiet", action="store_true", help="no progress bar (or lines, off a terminal)")
     run.add_argument("--rerun-stale", action="store_true",
                      help="the store holds rows of another code version: set them aside (STORE/stale/) "
                           "and redo them")
@@ -180,13 +185,14 @@ def dispatch(args: argparse.Namespace) -> int:
     if args.command == "run":
         if (args.backend == "dask") != (args.scheduler is not None):
             raise SpecError("--scheduler", None, "goes with --backend dask, and dask needs a scheduler address")
-        warming = start_warmup(args.backend, args.jobs)
-        try:
-            command("run", "run_study")(args.spec, args.store, args.jobs, args.backend, args.scheduler,
-                                        args.quiet, args.rerun_stale)
-        finally:
-            if warming is not None:
-                warming.join()
+        with interrupts.handled():
+            warming = start_warmup(args.backend, args.jobs)
+            try:
+                command("run", "run_study")(args.spec, args.store, args.jobs, args.backend, args.scheduler,
+                                            args.quiet, args.rerun_stale)
+            finally:
+                if warming is not None:
+                    warming.join()
         return 0
     if args.command == "expand":
         command("expand", "expand_study")(args.spec, args.jobs)
@@ -229,8 +235,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("interrupted: finished runs are stored; run the same command to resume", file=sys.stderr)
-        return 1
+        return interrupted()
+    except Exception:
+        if interrupts.requested():  # a library's callback made the KeyboardInterrupt another exception
+            return interrupted()
+        raise
+
+
+def interrupted() -> int:
+    """Say that the command was interrupted (Ctrl-C) and what a rerun does; exit status 1."""
+    print("interrupted: finished runs are stored; run the same command to resume", file=sys.stderr)
+    return 1
 
 
 def script() -> NoReturn:

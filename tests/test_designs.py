@@ -256,6 +256,12 @@ BAD = [
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
      "sensitivity", "second design"),
     (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[sensitivity]\nn = 16\n', "study.sampler", "second design"),
+    (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
+     "study.sampler", "cannot go with [stopping]"),
+    (HEAD + 'sampler = "sobol"\n' + DISPERSED + '[stopping]\nbatch = 16\nmax_replicates = 128\nclaim = '
+     '{ reliability = 0.9, confidence = 0.9 }\n', "study.sampler", "only part of its design"),
+    (HEAD + DISPERSED + '[worst_case]\nmaximize = "mse_z"\nminimize = "mse_x"\nbudget = 20\n',
+     "worst_case.minimize", "one goal"),
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n', "dispersions", "impossible vehicle"),
     (HEAD + NARROW + '[sensitivity]\nn = 16\n[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 0.6\n',
      "correlation", "independent inputs"),
@@ -319,10 +325,11 @@ def test_a_killed_stopping_study_resumes_the_same_sequence(write_spec, tmp_path)
 
 
 def test_run_status_and_analyze_judge_a_stopping_study_by_every_requirement(write_spec, tmp_path):
-    """Two-second runs keep oscillating (osc_tilt_deg ~ 10 deg > its default 3 deg requirement):
-    every run fails, so a 90% claim is refuted at once, by run, status and analyze alike."""
+    """Two-second runs tilt about 20 deg as they start (> a 5 deg requirement beside the default
+    mse_z one): every run fails, so a 90% claim is refuted at once, by run, status and analyze alike."""
     spec = write_spec(HEAD + "[simulation]\nduration_s = 2.0\n[noise]\nsnr_db = 60.0\n"
                       '[dispersions]\nmass_scale = { dist = "uniform", low = 0.9, high = 1.1 }\n'
+                      "[requirements]\nmax_tilt_deg_max = 5.0\n"
                       "[stopping]\nbatch = 10\nmax_replicates = 100\nclaim = { reliability = 0.9, confidence = 0.9 }\n")
     run_study(spec, tmp_path / "s", **QUIET)
     out = []

@@ -1,5 +1,6 @@
 """Running studies into the store: reproducibility, errors as data, the frozen spec, lock, corruption."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import pytest
 
 from conftest import cli, sorted_rows
 from pipeline.cli import main
+from pipeline.commands.expand import expand_study
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
 from pipeline.store.store import Store, StoreBusy
@@ -165,7 +167,30 @@ def test_a_corrupt_chunk_is_reported_then_set_aside_and_redone(tiny_spec, tmp_pa
     run_study(spec, store.root, **QUIET)
     assert store_status(store.root, say=lambda s: None)["corrupt_files"] == 0
     pd.testing.assert_frame_equal(sorted_rows(store.root), clean)
-    assert list(store.runs.glob("_corrupt.*"))
+    assert [p.name for p in store.quarantined.iterdir()] == [part.name]  # set aside whole, out of runs/
+    assert [p.name for p in store.runs.iterdir()] == [p.name for p in store.part_files()]
+
+
+def test_duckdb_and_polars_read_the_store_after_torn_chunks_are_set_aside(tiny_spec, tmp_path):
+    # a torn chunk used to stay in runs/ as _corrupt.<name>: pandas skips such a name, but duckdb
+    # ("No magic bytes found at end of file") and polars read every file their glob finds
+    import duckdb
+    import polars
+
+    spec = tiny_spec(replicates=2)
+    store = Store(tmp_path / "s")
+    run_study(spec, store.root, **QUIET)
+    part = store.part_files()[0]
+    part.write_bytes(part.read_bytes()[: part.stat().st_size // 2])  # torn mid-file
+    (store.runs / "_corrupt.part-old.parquet").write_bytes(b"PAR1 torn")  # as an older version hid one
+    out = []
+    run_study(spec, store.root, quiet=True, say=out.append)
+    assert sum("corrupt chunk" in line for line in out) == 2, out
+    assert sorted(p.name for p in store.quarantined.iterdir()) == sorted([part.name, "part-old.parquet"])
+    glob = f"{store.runs}/**/*.parquet"
+    assert duckdb.sql(f"SELECT count(*) FROM '{glob}'").fetchall() == [(8,)]
+    assert polars.scan_parquet(glob).select(polars.len()).collect().item() == 8
+    assert set(polars.read_parquet(glob)["run_id"]) == set(sorted_rows(store.root)["run_id"])
 
 
 def test_pandas_reads_the_store_without_project_code(tiny_spec, tmp_path):
@@ -218,6 +243,32 @@ def test_expand_lists_cases_and_counts_and_writes_nothing(tiny_spec, tmp_path, m
     assert "mass_scale ~ uniform" in out and "estimated compute" in out
     assert out.count("weighted_geometric") == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_expand_adds_the_first_compile_to_its_estimate_until_the_kernel_is_compiled(tiny_spec, tmp_path,
+                                                                                   monkeypatch):
+    # "estimated compute: 0.0 s" then took half a minute: the kernel's first compile
+    from pipeline.execute.worker import ensure_kernel
+
+    ensure_kernel()  # this code version's kernel is in its cache now
+    out = []
+    expand_study(tiny_spec(replicates=5), say=out.append)
+    assert out[-1].startswith("estimated compute: ") and "compile" not in out[-1], out[-1]
+    monkeypatch.setenv("LANDER_MC_CACHE", str(tmp_path / "fresh"))  # a machine that never compiled it
+    out.clear()
+    expand_study(tiny_spec(replicates=5), say=out.append)
+    assert "after about 30 s to compile the simulator" in out[-1] and str(tmp_path / "fresh") in out[-1]
+
+
+@pytest.mark.slow
+def test_no_run_s_wall_time_holds_the_kernel_s_first_compile(tiny_spec, tmp_path):
+    # the first batch's runs shared the compile: 22 s of wall_s against 0.004 s
+    env = {**os.environ, "LANDER_MC_CACHE": str(tmp_path / "fresh")}  # nothing compiled yet
+    done = subprocess.run([sys.executable, "-m", "pipeline.cli", "run", str(tiny_spec(replicates=8)), "--store",
+                           str(tmp_path / "s"), "--jobs", "1", "--quiet"], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert any((tmp_path / "fresh").rglob("kernel.fly-*.nbi"))  # it did compile
+    assert pd.read_parquet(tmp_path / "s" / "runs")["wall_s"].max() < 0.5
 
 
 @pytest.mark.parametrize("where", ["a file", "under a file", "a folder of other files", "not creatable"])
@@ -325,3 +376,13 @@ def test_a_batch_that_raises_is_flown_run_by_run_so_only_the_failing_run_is_an_e
     assert 0 < heavy.sum() < len(clean)
     assert (rows.loc[heavy, "error"] == "MemoryError: no room for this lane").all()
     pd.testing.assert_frame_equal(rows[~heavy], clean[~heavy])
+
+
+def test_a_study_whose_stderr_is_no_terminal_prints_progress_lines(tiny_spec, tmp_path, capsys):
+    # piped to a file, the bar printed nothing between the study's first line and its table
+    run_study(tiny_spec(replicates=50), tmp_path / "s", quiet=False, say=lambda s: None)
+    lines = capsys.readouterr().err.splitlines()
+    done = [int(line.split(" of ")[0]) for line in lines]
+    assert all(line.endswith(" s") and " of 200 runs (" in line for line in lines), lines
+    assert 5 <= len(done) <= 21 and done == sorted(set(done)) and done[-1] == 200
+    assert all(b - a >= 10 for a, b in zip(done, done[1:-1]))  # a line per 5% (or 10 s), not per batch

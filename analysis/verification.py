@@ -28,7 +28,7 @@ from analysis.stats.verdicts import (REFUTED, UNDECIDED, VERIFIED, Verdict, marg
 from analysis.store import case_columns, load, study
 from pipeline.expand import adaptive, stopping
 from pipeline.errors import SpecError
-from pipeline.expand.runs import cases
+from pipeline.expand.runs import case_label, cases
 from pipeline.spec.load import MARGIN_REQUIREMENTS, Spec, load_spec
 
 COLUMNS = ["requirement", "verdict", "bound", "confidence", "n"]  # STUDIES.md's, after the case columns
@@ -122,8 +122,10 @@ def random_sample_rows(case_runs: pd.DataFrame, spec: Spec, reliability: float, 
     out = {"reliability": rel}
     for req, limit in metric_requirements(spec).items():
         metric, _, side = req.rpartition("_")
-        out[req] = metric_verdict(worse_first(case_runs, metric, side == "max"), limit, side == "max",
-                                  confidence, random)
+        values = worse_first(case_runs, metric, side == "max")
+        if np.isnan(values).all():  # no run measured it (MODEL.md: not judged, said apart)
+            continue
+        out[req] = metric_verdict(values, limit, side == "max", confidence, random)
     return out
 
 
@@ -186,7 +188,8 @@ def verification(store: str | Path, reliability: float | None = None, confidence
     results = adaptive.progress(spec, adaptive.stored_rows(runs)).results if spec.adaptive else {}
     by_id = dict(tuple(runs.groupby("case_id", sort=False)))
     cols = case_columns(doc)
-    rows = []
+    rows: list[dict] = []
+    unmeasured: list[str] = []  # requirements no run of a case measured: not judged, said apart
     for case in cases(spec):
         case_runs = by_id.get(case.case_id)
         if case_runs is None:
@@ -199,6 +202,9 @@ def verification(store: str | Path, reliability: float | None = None, confidence
                         for req in ["reliability", *metric_requirements(spec)]}
         else:
             verdicts = random_sample_rows(case_runs, spec, reliability, confidence, states.get(case.case_id))
+            unmeasured += [f"{req} ({case_label(case.values)}): not judged; no run measured {req.rpartition('_')[0]}"
+                           " (osc_tilt_deg is empty below 40 s of flight)"
+                           for req in metric_requirements(spec) if req not in verdicts]
         if not spec.adaptive:
             verdicts |= margin_rows(case_runs, margins, spec, confidence, sample=not spec.sensitivity)
         labels = case_runs.iloc[0][cols].to_dict()
@@ -206,7 +212,7 @@ def verification(store: str | Path, reliability: float | None = None, confidence
         rows += [{**labels, "requirement": req, **asdict(v), "limit": limits[req]} for req, v in verdicts.items()]
     table = pd.DataFrame(rows).reindex(columns=cols + COLUMNS + EXTRA)
     return Verification(spec.name, doc.get("provenance", {}).get("code_version", "unknown"), cols, reliability,
-                        confidence, in_sweep_order(table, doc.get("sweep")), unjudged(spec))
+                        confidence, in_sweep_order(table, doc.get("sweep")), unjudged(spec) + unmeasured)
 
 
 def number(v: float) -> str:

@@ -235,3 +235,15 @@ def test_a_worst_case_search_is_refuted_by_the_worst_run_it_found(write_spec, tm
     assert worst["run_id"] in row["note"] and "mse_z_max: not judged" in out
     within = search_verdict(0.3, 0.5, True, 12)
     assert within.verdict == "verified" and math.isnan(within.confidence)  # a search, no probability
+
+
+def test_a_requirement_no_run_measured_is_listed_apart_and_does_not_hold_the_gate(write_spec, tmp_path, capsys):
+    # 10 s flights measure no osc_tilt_deg (MODEL.md: not judged): the gate rests on the others
+    spec = write_spec(PASSING.replace("{name}", "short").replace("duration_s = 40.0", "duration_s = 10.0"))
+    run_study(spec, tmp_path / "s", **QUIET)
+    result = verification(tmp_path / "s", jobs=1)
+    assert "osc_tilt_deg_max" not in set(result.table["requirement"])
+    assert any(line.startswith("osc_tilt_deg_max") and "not judged" in line for line in result.unjudged)
+    assert result.all_verified, result.table[["requirement", "verdict", "note"]]
+    assert main(["verify", str(tmp_path / "s"), "--strict"]) == 0
+    assert "osc_tilt_deg_max" in capsys.readouterr().out

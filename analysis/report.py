@@ -47,6 +47,9 @@ def summary_section(a: Analysis) -> list[str]:
     t["mse_z 95/95 upper bound"] = s["mse_z_tol_95_95"].map(fmt)
     t["P(fail) [95% exact]"] = with_interval(s, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
     t["success >= (95%, one-sided)"] = s["success_lower_95"].map(fmt)
+    unjudged = [c.removeprefix("n_not_judged_") for c in s if c.startswith("n_not_judged_") and s[c].sum() > 0]
+    if unjudged:
+        t["not judged"] = s["n_not_judged"]
     req = ", ".join(f"{k} = {v:g}" for k, v in a.requirements.items() if not k.startswith(("gm_", "pm_")))
     need = int(s["runs_for_99.73_90"].iloc[0]) if "runs_for_99.73_90" in s else 0
     claims = int(s["claim_99.73_90"].sum()) if "claim_99.73_90" in s else 0
@@ -64,6 +67,9 @@ def summary_section(a: Analysis) -> list[str]:
             "values carry no interval. The 95/95 upper bound is the order statistic that covers 95% of "
             "runs with 95% confidence (Wilks; empty below 59 runs, inf when it falls on a run that did not "
             "end ok; `<metric>_tol_95_95` in summary.csv)."
+            + (f" Not judged: the ok runs on which {', '.join(unjudged)} could not be judged, their metric "
+               "being empty (osc_tilt_deg below 40 s of flight); they count as neither passes nor failures of "
+               "it, and are judged on the other requirements." if unjudged else "")
             + sample, "", md(t), ""]
 
 
@@ -78,9 +84,10 @@ def failure_section(a: Analysis) -> list[str]:
              md(top[[*a.case_cols, "parameter", "ks_stat", "p_value", "n_fail", "n_pass"]]), ""]
     q = a.quintiles
     if not q.empty:
-        t = q[["quintile", "n"]].copy()
+        t = q[[*a.case_cols, "parameter", "quintile", "n"]].copy()
         t["P(fail) [95% exact]"] = with_interval(q, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
-        lines += [f"### Failure rate per quintile of `{q['parameter'].iloc[0]}` (the strongest driver)", "",
+        lines += ["### Failure rate per quintile of each case's strongest driver", "",
+                  "Within each case apart (failure_by_quintile.csv): the quintiles of one case's runs.", "",
                   md(t), ""]
     return lines
 
@@ -160,7 +167,7 @@ def table1_section(a: Analysis) -> list[str]:
     if a.table1.empty:
         return []
     t1 = a.table1
-    t = t1[["controller", "noise", *(["noise_model"] if "noise_model" in t1 else []), "n"]].copy()
+    t = t1[["controller", "noise", *(c for c in ("noise_model", "duration_s") if c in t1), "n"]].copy()
     for axis in "xyz":
         m = f"mse_{axis}"
         t[f"MSE {axis} [95% CI]"] = with_interval(t1, m, f"{m}_lo", f"{m}_hi", m)
@@ -204,21 +211,24 @@ def margins_section(a: Analysis) -> list[str]:
     gm_min, pm_min = a.requirements.get("gm_db_min", 6.0), a.requirements.get("pm_deg_min", 30.0)
     per_loop = m.groupby("loop").agg(
         runs=("run_id", "size"), stable=("stable", "mean"), meets=("meets_requirement", "mean"),
-        gm_db_median=("gm_db", "median"), gm_db_min=("gm_db", "min"), pm_deg_median=("pm_deg", "median"),
+        gm_db_median=("gm_db", "median"), gm_db_min=("gm_db", "min"), gm_low_db_max=("gm_low_db", "max"),
+        pm_deg_median=("pm_deg", "median"),
         pm_deg_min=("pm_deg", "min"), disk_margin_median=("disk_margin", "median"),
         delay_margin_s_median=("delay_margin_s", "median"), gm_db_control_median=("gm_db_control", "median"),
     ).reset_index()
     lines = ["## Linearised stability margins", "",
-             f"Each run's loops (roll, pitch, yaw, z; x and y with the 10 Hz attitude loop lifted exactly to "
-             f"2 Hz), sampled with a zero-order hold and broken at the plant input. Requirement: stable, "
-             f"GM >= {gm_min:g} dB, PM >= {pm_min:g} deg. The gain margin reported (gm_db) is the gain factor "
-             "at which the closed loop's spectral radius reaches 1 (bisection); python-control's "
-             "`stability_margins` value is shown beside it (gm_db_control): for the loops whose phase "
-             "crosses -180 deg at the Nyquist frequency it returns ~1e-10, a known pitfall."
+             f"Each run's loops about hover (roll, pitch, yaw, z; x and y per law, with the canted engines' "
+             f"lateral force and the 10 Hz attitude loop lifted exactly to 2 Hz), sampled with a zero-order "
+             f"hold and broken at the plant input. Requirement: stable, GM >= {gm_min:g} dB, a lower gain "
+             f"margin (integral action) <= -{gm_min:g} dB where there is one, PM >= {pm_min:g} deg. The gain "
+             "margins reported (gm_db, and gm_low_db below gain 1) are the gain factors at which the closed "
+             "loop's spectral radius reaches 1 (bisection); python-control's `stability_margins` value is "
+             "shown beside it (gm_db_control): for the loops whose phase crosses -180 deg at the Nyquist "
+             "frequency it returns ~1e-10, a known pitfall. `pipeline check-margins` flies them to the edge."
              + (" The loops of runs with `estimator = kalman` carry the filter at its steady-state gain for the "
-                "run's noise levels on the nominal trajectory; the lateral loops' phase margins come from their "
-                "frequency response (their transfers have nearly cancelling pole-zero pairs). At low SNR the "
-                "margins grow again: the filter then follows its own command, which is not robustness."
+                "run's noise levels on the nominal trajectory, broken at the command that the plant and the "
+                "filter both get; their phase margins come from their frequency response (their transfers "
+                "have nearly cancelling pole-zero pairs)."
                 if "estimator" in a.runs and (a.runs["estimator"] == "kalman").any() else ""), "",
              md(per_loop), "",
              "### Margins against outcomes (phase-margin bands)", "", md(a.pm_bands), "",

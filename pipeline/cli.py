@@ -13,15 +13,20 @@ from contextlib import contextmanager
 from typing import Any, Callable, Iterator, NoReturn
 
 from pipeline.errors import RUN_ERRORS, USAGE_ERRORS, SpecError
+from pipeline.execute import interrupts
 from pipeline.execute.tasks import start_warmup
 
 NOT_VERIFIED = 3  # `verify --strict`: a requirement refuted or undecided
+EPILOG = ("The spec format, the result store and these commands: docs/spec.md in the repository. "
+          f"Exit status: 0 done, 2 a bad spec or usage (nothing written), {NOT_VERIFIED} `verify --strict` found "
+          "a requirement refuted or undecided, 1 anything else (an interrupted run included: run it again "
+          "to resume).")
 
 
 def parser() -> argparse.ArgumentParser:
     """The argument parser with one sub-command per stage a user touches."""
     p = argparse.ArgumentParser(prog="pipeline", description="Monte Carlo robustness studies of the "
-                                "descent vehicle's flight controllers.")
+                                "descent vehicle's flight controllers.", epilog=EPILOG)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="run what the store is missing; print a summary table",
@@ -35,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
                      help="threads: threads of this process (the kernel releases the GIL); loky: worker "
                           "processes on this machine; dask: an existing dask.distributed cluster")
     run.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="the dask scheduler (with --backend dask)")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--quiet", action="store_true", help="no progress bar (or lines, off a terminal)")
     run.add_argument("--rerun-stale", action="store_true",
                      help="the store holds rows of another code version: set them aside (STORE/stale/) "
                           "and redo them")
@@ -92,6 +97,14 @@ def parser() -> argparse.ArgumentParser:
     vf.add_argument("--confidence", type=fraction, metavar="C", help="confidence of every verdict (default: "
                     "the spec's [verify] confidence, 0.95)")
     vf.add_argument("--jobs", type=positive, default=2, metavar="N", help="processes for the margins")
+
+    cm = sub.add_parser("check-margins", help="each loop's gain margin beside its flown edge of stability",
+                        description="Fly K sampled plants of SPEC as test hovers, scale one gain group at a "
+                                    "time and bisect where the flown vehicle loses stability; print that edge "
+                                    "beside the loops' predicted gain margins. Stores nothing.")
+    cm.add_argument("spec", metavar="SPEC")
+    cm.add_argument("--sample", type=positive, default=4, metavar="K", help="plants to sample (default 4)")
+    cm.add_argument("--jobs", type=positive, default=2, metavar="N", help="threads (default 2)")
 
     rp = sub.add_parser("replay", help="re-simulate one run, check it, keep its trace",
                         description="Fly RUN_ID of STORE again, check its metrics bit for bit against the "
@@ -172,13 +185,14 @@ def dispatch(args: argparse.Namespace) -> int:
     if args.command == "run":
         if (args.backend == "dask") != (args.scheduler is not None):
             raise SpecError("--scheduler", None, "goes with --backend dask, and dask needs a scheduler address")
-        warming = start_warmup(args.backend, args.jobs)
-        try:
-            command("run", "run_study")(args.spec, args.store, args.jobs, args.backend, args.scheduler,
-                                        args.quiet, args.rerun_stale)
-        finally:
-            if warming is not None:
-                warming.join()
+        with interrupts.handled():
+            warming = start_warmup(args.backend, args.jobs)
+            try:
+                command("run", "run_study")(args.spec, args.store, args.jobs, args.backend, args.scheduler,
+                                            args.quiet, args.rerun_stale)
+            finally:
+                if warming is not None:
+                    warming.join()
         return 0
     if args.command == "expand":
         command("expand", "expand_study")(args.spec, args.jobs)
@@ -195,6 +209,8 @@ def dispatch(args: argparse.Namespace) -> int:
         return NOT_VERIFIED if args.strict and not result.all_verified else 0
     elif args.command == "check-step":
         command("check_step", "check_step")(args.spec, args.sample, args.tolerance, args.jobs)
+    elif args.command == "check-margins":
+        command("check_margins", "check_margins")(args.spec, args.sample, args.jobs)
     else:
         return 0 if command("replay", "replay_run")(args.store, args.run_id, args.hz) else 1
     return 0
@@ -219,8 +235,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("interrupted: finished runs are stored; run the same command to resume", file=sys.stderr)
-        return 1
+        return interrupted()
+    except Exception:
+        if interrupts.requested():  # a library's callback made the KeyboardInterrupt another exception
+            return interrupted()
+        raise
+
+
+def interrupted() -> int:
+    """Say that the command was interrupted (Ctrl-C) and what a rerun does; exit status 1."""
+    print("interrupted: finished runs are stored; run the same command to resume", file=sys.stderr)
+    return 1
 
 
 def script() -> NoReturn:

@@ -246,6 +246,8 @@ BAD = [
     (HEAD + '[stopping]\nbatch = 10\nmax_replicates = 100\n', "stopping", "target"),
     (HEAD + '[stopping]\nbatch = 10\nmax_replicates = 100\nclaim = { reliability = 1.2, confidence = 0.9 }\n',
      "stopping.claim.reliability", "(0, 1)"),
+    (HEAD + '[stopping]\nbatch = 10\nmax_replicates = 100\nclaim = { reliability = 0.9, confidence = 0.4 }\n',
+     "stopping.claim.confidence", "above 0.5"),
     (HEAD + 'replicates = 5\n[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
      "study.replicates", "design decides"),
     (HEAD + DISPERSED + '[sensitivity]\nn = -4\n', "sensitivity.n", ">= 1"),
@@ -254,6 +256,12 @@ BAD = [
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
      "sensitivity", "second design"),
     (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[sensitivity]\nn = 16\n', "study.sampler", "second design"),
+    (HEAD + 'sampler = "lhs"\n' + DISPERSED + '[stopping]\nbatch = 10\nmax_replicates = 100\np_fail_halfwidth = 0.1\n',
+     "study.sampler", "cannot go with [stopping]"),
+    (HEAD + 'sampler = "sobol"\n' + DISPERSED + '[stopping]\nbatch = 16\nmax_replicates = 128\nclaim = '
+     '{ reliability = 0.9, confidence = 0.9 }\n', "study.sampler", "only part of its design"),
+    (HEAD + DISPERSED + '[worst_case]\nmaximize = "mse_z"\nminimize = "mse_x"\nbudget = 20\n',
+     "worst_case.minimize", "one goal"),
     (HEAD + DISPERSED + '[sensitivity]\nn = 16\n', "dispersions", "impossible vehicle"),
     (HEAD + NARROW + '[sensitivity]\nn = 16\n[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 0.6\n',
      "correlation", "independent inputs"),
@@ -275,6 +283,39 @@ def test_a_bad_design_exits_2_naming_the_key_and_writes_nothing(tmp_path, monkey
     assert_refused(tmp_path, text, key, allowed)
 
 
+def test_stopping_csv_and_summary_give_the_designs_exact_figures_and_one_experiment_no_interval(write_spec,
+                                                                                                 tmp_path):
+    """Every run fails a requirement: the noisy case's claim is refuted at its first look (10 of
+    10 failed: Clopper-Pearson's interval then), the noise-free case is one failed experiment."""
+    from analysis.stats.sequential import claim_design, operating
+
+    spec = write_spec(HEAD + "[simulation]\nduration_s = 1.0\n[sweep]\nsnr_db = [inf, 30.0]\n"
+                      "[requirements]\nmse_z_max = 1e-12\n"
+                      "[stopping]\nbatch = 10\nmax_replicates = 60\nclaim = { reliability = 0.8, confidence = 0.95 }\n")
+    run_study(spec, tmp_path / "s", **QUIET)
+    assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
+    st = pd.read_csv(tmp_path / "s" / "analysis" / "stopping.csv").set_index("snr_db")
+    summ = pd.read_csv(tmp_path / "s" / "analysis" / "summary.csv").set_index("snr_db")
+    noisy, quiet = st.loc[30.0], st.loc[math.inf]
+    oc = operating(claim_design(10, 60, 0.8, 0.95), 0.2)
+    assert (noisy["claim"], noisy["replicates"], noisy["failures"]) == ("refuted", 10, 10)
+    assert (noisy["error_rate"], noisy["refute_error_rate"], noisy["expected_runs"]) == pytest.approx(
+        (oc.p_lower, oc.p_upper, oc.expected_runs))
+    assert (noisy["p_fail_lo"], noisy["p_fail_hi"]) == pytest.approx((0.025 ** 0.1, 1.0))
+    assert (summ.loc[30.0, "p_fail_lo"], summ.loc[30.0, "p_fail_hi"]) == (noisy["p_fail_lo"], noisy["p_fail_hi"])
+    assert "exact for the sequential design" in summ.loc[30.0, "interval_note"]
+    assert (quiet["failures"], quiet["p_fail"]) == (1, 1.0) and math.isnan(quiet["p_fail_lo"])
+    assert not summ.loc[math.inf, "random"] and math.isnan(summ.loc[math.inf, "p_fail_lo"])
+
+
+def test_a_claim_no_look_can_show_is_said_before_it_runs(write_spec, tmp_path):
+    from pipeline.expand.design import design_warnings
+
+    spec = load_spec(stopping_spec(write_spec, "batch = 10\nmax_replicates = 100\n"
+                                   "claim = { reliability = 0.999, confidence = 0.95 }"))
+    assert any("cannot be shown within max_replicates = 100" in w for w in design_warnings(spec))
+
+
 def test_a_killed_stopping_study_resumes_the_same_sequence(write_spec, tmp_path):
     spec = stopping_spec(write_spec, "batch = 40\nmax_replicates = 400\nmean_halfwidth = { mse_z = 0.0004 }",
                          "[requirements]\nmse_z_max = 1.0\n")
@@ -284,10 +325,11 @@ def test_a_killed_stopping_study_resumes_the_same_sequence(write_spec, tmp_path)
 
 
 def test_run_status_and_analyze_judge_a_stopping_study_by_every_requirement(write_spec, tmp_path):
-    """Two-second runs keep oscillating (osc_tilt_deg ~ 10 deg > its default 3 deg requirement):
-    every run fails, so a 90% claim is refuted at once, by run, status and analyze alike."""
+    """Two-second runs tilt about 20 deg as they start (> a 5 deg requirement beside the default
+    mse_z one): every run fails, so a 90% claim is refuted at once, by run, status and analyze alike."""
     spec = write_spec(HEAD + "[simulation]\nduration_s = 2.0\n[noise]\nsnr_db = 60.0\n"
                       '[dispersions]\nmass_scale = { dist = "uniform", low = 0.9, high = 1.1 }\n'
+                      "[requirements]\nmax_tilt_deg_max = 5.0\n"
                       "[stopping]\nbatch = 10\nmax_replicates = 100\nclaim = { reliability = 0.9, confidence = 0.9 }\n")
     run_study(spec, tmp_path / "s", **QUIET)
     out = []

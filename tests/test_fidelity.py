@@ -8,15 +8,15 @@ import pytest
 
 from analysis.margins.batched import many_margins
 from analysis.margins.compute import loop_margins
+from analysis.margins.hover import lateral_plant
 from analysis.margins.loops import double_integrator, lateral, run_loops
 from pipeline.cli import main
 from pipeline.sim import RunParams, simulate
+from pipeline.store.row import parameter_values
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 PAPER_90DB = {"linear": 1.18, "geometric": 5.1, "weighted_geometric": 6.3}  # MSE z at 90 dB / noise-free
-NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.0, inertia_scale_zz=1.0, mass_scale=1.0,
-               attitude_hz=10, position_hz=2, gravity_m_s2=3.711, kp_att=4.0, kd_att=3.6, kp_yaw=1.0,
-               kd_yaw=2.0, kp_z=0.64, kd_z=1.44, kp_xy=0.16, kd_xy=0.72)
+NOMINAL = parameter_values(RunParams())
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
@@ -37,8 +37,8 @@ def test_process_noise_perturbs_the_flown_state_not_the_measurement():
     r = simulate(p, trace_hz=10)
     assert r.metrics["max_err_m"] > 1e-3  # the state itself wanders
     again = simulate(p, trace_hz=10)
-    assert again.metrics == r.metrics  # from the run's own generator: reproducible
-    assert simulate(p.replace(seed=4)).metrics != r.metrics
+    np.testing.assert_equal(again.metrics, r.metrics)  # from the run's own generator: reproducible
+    assert simulate(p.replace(seed=4)).metrics["max_err_m"] != r.metrics["max_err_m"]
 
 
 def test_oscillation_is_zero_on_the_circle_and_degrees_in_a_limit_cycle():
@@ -87,8 +87,9 @@ def test_the_vertical_loop_with_integral_action_has_the_hand_derived_closed_loop
 def test_the_margins_of_loops_with_integral_action_agree_with_python_control():
     from test_margins import assert_same_margins
 
+    x = lateral_plant(NOMINAL, "x")
     loops = [loop for ki in (0.05, 0.2, 0.6) for loop in (
-        double_integrator(1.0, 0.64, 1.44, 0.5, ki), lateral(1.0, 3.711, 4.0, 3.6, 0.16, 0.72, 3.711, 0.1, 0.5, ki / 10))]
+        double_integrator(1.0, 0.64, 1.44, 0.5, ki), lateral(x, 4.0, 3.6, 0.16, 0.72, 0.1, 0.5, ki / 10))]
     for loop, fast in zip(loops, many_margins(loops)):
         assert_same_margins(fast, loop_margins(loop), str(loop.A.shape))
 

@@ -10,15 +10,14 @@ from scipy import signal
 
 from analysis.margins.compute import loop_margins
 from analysis.margins.filtered import attitude, lateral, steady_gain, vertical, white_acceleration
+from analysis.margins.hover import LateralPlant, lateral_plant
 from analysis.margins.loops import run_loops
+from pipeline.sim import RunParams
 from pipeline.sim.estimator import COV, EST, INPUT, SIZE, filter_measurement
+from pipeline.store.row import parameter_values
 
 T_ATT, T_POS, G = 0.1, 0.5, 3.711
-NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.1, inertia_scale_zz=0.9, mass_scale=1.1,
-               attitude_hz=10, position_hz=2, gravity_m_s2=G, kp_att=4.0, kd_att=3.6, kp_yaw=1.0,
-               kd_yaw=2.0, kp_z=0.64, kd_z=1.44, kp_xy=0.16, kd_xy=0.72, ki_xy=0.0, ki_z=0.0,
-               radius_m=10.0, period_s=30.0, altitude_m=20.0, trajectory="circle", noise_model="measurement",
-               kalman_accel_m_s2=0.1, kalman_ang_accel_rad_s2=0.1)
+NOMINAL = parameter_values(RunParams(inertia_scale=(1.0, 1.1, 0.9), mass_scale=1.1))
 
 
 def test_exact_sensors_give_the_raw_loops():
@@ -57,18 +56,17 @@ class Filter:
 
 
 def test_the_attitude_loop_with_the_filter_is_the_flight_of_the_compiled_filter():
-    """The plant gets the command plus a disturbance d, the filter the command alone: the loop's
-    A and B must each be right, s+ = (A - B K) s + B d."""
+    """The loop is broken at the command, which the plant and the filter both get: with a
+    disturbance d added to it, s+ = (A - B K) s + B d checks A and B each."""
     gain, kp, kd, q, r = 1 / 1.1, 4.0, 3.6, 0.1, (4e-4, 1e-5)
     loop = attitude(gain, kp, kd, T_ATT, steady_gain(T_ATT, q, *r))
     x, est = np.array([0.1, -0.05]), np.array([0.08, 0.0])
     filt, d = Filter(3, q, r, est), np.random.default_rng(1).normal(size=30)
     s = np.concatenate([x, est])
     for k in range(30):
-        c = -(kp * est[0] + kd * est[1])
-        u = c + d[k]
+        u = -(kp * est[0] + kd * est[1]) + d[k]
         x = np.array([x[0] + T_ATT * x[1] + gain * u * T_ATT ** 2 / 2, x[1] + gain * u * T_ATT])
-        est = filt.fold(x, c)
+        est = filt.fold(x, u)
         s = loop.closed() @ s + loop.B[:, 0] * d[k]
         np.testing.assert_allclose(s, np.concatenate([x, est]), atol=1e-12)
 
@@ -82,24 +80,25 @@ def test_the_vertical_loop_with_the_filter_is_the_flight_of_the_compiled_filter(
     s = np.concatenate([x, est, [integral] if ki else []])
     for k in range(12):  # position updates
         integral -= T_POS * est[0]  # the error is -z at regulation (MODEL.md, integral action)
-        c = -(kp * est[0] + kd * est[1]) + ki * integral
-        u = c + d[k]  # what the plant gets; the filter is fed the command
+        u = -(kp * est[0] + kd * est[1]) + ki * integral + d[k]  # the command, for the plant and the filter
         for _ in range(5):  # attitude updates: the filter folds each, the command is held
             x = np.array([x[0] + T_ATT * x[1] + gain * u * T_ATT ** 2 / 2, x[1] + gain * u * T_ATT])
-            est = filt.fold(x, c)
+            est = filt.fold(x, u)
         s = loop.closed() @ s + loop.B[:, 0] * d[k]
         np.testing.assert_allclose(s, np.concatenate([x, est, [integral] if ki else []]), atol=1e-11)
 
 
 @pytest.mark.parametrize("ki,exact_angles", [(0.0, False), (0.02, False), (0.02, True)])
 def test_the_lateral_loop_with_the_filter_is_the_flight_of_both_compiled_filters(ki, exact_angles):
-    att_gain, accel, kp, kd, kp_xy, kd_xy = 1 / 1.1, G / 1.1, 4.0, 3.6, 0.16, 0.72
+    # a geometric law's axis at 1.1 times the nominal mass: the commanded tilt carries 1 / 1.1, the
+    # filter's input u1 / m_nom = 1.1 g times its tilt, the canted engines add cant alpha
+    att_gain, cant, tilt, kp, kd, kp_xy, kd_xy = 1 / 1.1, 0.14, 1 / (1.1 * G), 4.0, 3.6, 0.16, 0.72
     q_pos, q_ang, r_pos = 0.1, 0.1, (0.04, 1e-3)
     r_ang = (0.0, 0.0) if exact_angles else (4e-4, 1e-5)
-    loop = lateral(att_gain, accel, kp, kd, kp_xy, kd_xy, G, T_ATT, T_POS, steady_gain(T_ATT, q_pos, *r_pos),
-                   steady_gain(T_ATT, q_ang, *r_ang), ki)
-    Ac = np.array([[0, 1, 0, 0], [0, 0, accel, 0], [0, 0, 0, 1], [0, 0, 0, 0.0]])
-    Ad, Bd, *_ = signal.cont2discrete((Ac, np.array([[0], [0], [0], [att_gain]]), np.eye(4), np.zeros((4, 1))),
+    loop = lateral(LateralPlant(att_gain, G, cant, tilt, 1.1 * G), kp, kd, kp_xy, kd_xy, T_ATT, T_POS,
+                   steady_gain(T_ATT, q_pos, *r_pos), steady_gain(T_ATT, q_ang, *r_ang), ki)
+    Ac = np.array([[0, 1, 0, 0], [0, 0, G, 0], [0, 0, 0, 1], [0, 0, 0, 0.0]])
+    Ad, Bd, *_ = signal.cont2discrete((Ac, np.array([[0], [cant], [0], [att_gain]]), np.eye(4), np.zeros((4, 1))),
                                       T_ATT, method="zoh")
     x = np.array([1.0, 0.2, 0.03, -0.01])
     est_pos, est_ang, integral = np.array([0.9, 0.25]), x[2:4].copy() if exact_angles else np.array([0.02, 0.0]), 0.5
@@ -112,10 +111,10 @@ def test_the_lateral_loop_with_the_filter_is_the_flight_of_both_compiled_filters
     s = state()
     for k in range(10):
         integral -= T_POS * est_pos[0]
-        theta_d = -(kp_xy * est_pos[0] + kd_xy * est_pos[1]) / G + ki / G * integral + d[k]  # what the inner loop gets
+        theta_d = -(kp_xy * est_pos[0] + kd_xy * est_pos[1]) * tilt + ki * tilt * integral + d[k]  # the inner loop's
         for _ in range(5):
             alpha = kp * (theta_d - est_ang[0]) - kd * est_ang[1]
-            accel_input = G * est_ang[0]  # u1 / m along the estimated b3, about hover
+            accel_input = 1.1 * G * est_ang[0]  # u1 / m_nom along the estimated b3, about hover
             x = Ad @ x + Bd[:, 0] * alpha
             est_pos, est_ang = position.fold(x[0:2], accel_input), angle.fold(x[2:4], alpha)
         s = loop.closed() @ s + loop.B[:, 0] * d[k]
@@ -129,7 +128,7 @@ def test_a_filter_that_trusts_its_sensors_gives_the_raw_loop_transfer():
     raw = run_loops({**NOMINAL, "ki_z": 0.2, "ki_xy": 0.02})
     built = {"roll": attitude(1.0, 4.0, 3.6, T_ATT, almost),
              "z": vertical(1 / 1.1, 0.64, 1.44, T_ATT, T_POS, almost, 0.2),
-             "y": lateral(1.0, G / 1.1, 4.0, 3.6, 0.16, 0.72, G, T_ATT, T_POS, almost, almost, 0.02)}
+             "y": lateral(lateral_plant(NOMINAL, "y"), 4.0, 3.6, 0.16, 0.72, T_ATT, T_POS, almost, almost, 0.02)}
     for name, loop in built.items():
         for w in (0.05, 0.4, 1.0, 3.0):
             z = np.exp(1j * w * loop.T)
@@ -152,11 +151,19 @@ def test_filtered_margins_agree_with_python_controls_own_frequency_response(snr,
         assert loop_margins(near_exact[name])["pm_deg"] == pytest.approx(loop_margins(loop)["pm_deg"], abs=0.05), name
 
 
-def test_the_filter_costs_the_vertical_loop_phase_at_20_db():
-    """Lag: the estimate trails the state. (Much lower SNRs give the margins back: the estimate
-    then follows the filter's own command, and the loop through the plant is all but opened.)"""
-    raw = loop_margins(run_loops(NOMINAL)["z"])
+def test_the_filter_moves_the_vertical_loop_only_where_its_model_of_the_plant_is_off():
+    """Broken at the command that the plant and the filter both get: at nominal mass the filter
+    predicts with what the plant does, the estimation error is not driven by the command
+    (separation), and the loop is the raw loop at any SNR; at 1.1 times the mass its prediction
+    is off and the loop tolerates less gain at 20 dB."""
+    nominal = parameter_values(RunParams())
+    raw = loop_margins(run_loops(nominal)["z"])
+    filtered = loop_margins(run_loops({**nominal, "estimator": "kalman", "sensor_snr_db": 20.0})["z"])
+    assert filtered["gm_db"] == pytest.approx(raw["gm_db"], abs=1e-6)
+    assert filtered["pm_deg"] == pytest.approx(raw["pm_deg"], abs=1e-6)
+    heavy = loop_margins(run_loops(NOMINAL)["z"])  # true mass 1.1
     at = {snr: loop_margins(run_loops({**NOMINAL, "estimator": "kalman", "sensor_snr_db": snr})["z"])
           for snr in (100.0, 20.0)}
-    assert at[100.0]["pm_deg"] == pytest.approx(raw["pm_deg"], abs=0.05)  # near-exact sensors: the raw loop
-    assert at[20.0]["pm_deg"] < raw["pm_deg"] - 2.0 and at[20.0]["stable"]
+    assert at[100.0]["gm_db"] == pytest.approx(heavy["gm_db"], abs=1e-3)  # near-exact sensors: the raw loop
+    assert at[100.0]["pm_deg"] == pytest.approx(heavy["pm_deg"], abs=0.05)
+    assert at[20.0]["gm_db"] < heavy["gm_db"] - 0.5 and at[20.0]["stable"]

@@ -1,21 +1,30 @@
 """Stability margins against hand-derived values, the library pitfall, and the simulator."""
 
 import math
+import warnings
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from scipy import signal
 
 from analysis.margins.compute import loop_margins
+from analysis.margins.hover import LateralPlant, cant_force, lateral_plant
 from analysis.margins.loops import double_integrator, lateral, run_loops
-from analysis.margins.table import PLANT_COLUMNS, margins_table
-from pipeline.sim import RunParams, simulate
+from analysis.margins.table import margins_table
+from pipeline.sim import ParamError, RunParams, simulate
+from pipeline.store.row import parameter_values
 
-NOMINAL = dict(inertia_scale_xx=1.0, inertia_scale_yy=1.0, inertia_scale_zz=1.0, mass_scale=1.0,
-               attitude_hz=10, position_hz=2, gravity_m_s2=3.711, kp_att=4.0, kd_att=3.6, kp_yaw=1.0,
-               kd_yaw=2.0, kp_z=0.64, kd_z=1.44, kp_xy=0.16, kd_xy=0.72)
+
+def plant(**changes) -> dict:
+    """The stored columns of a run with these parameters: what the loops are built from."""
+    return parameter_values(RunParams(**changes))
+
+
+NOMINAL = plant()
 
 
 def frequency_sweep_pm(loop, n=200_001) -> float:
@@ -68,27 +77,27 @@ def test_a_heavier_true_inertia_raises_the_gain_margin_by_its_ratio():
 
 
 def test_lifting_the_inner_loop_equals_five_inner_steps():
-    kp, kd, T = 4.0, 3.6, 0.1
-    loop = lateral(1.0, 3.711, kp, kd, 0.16, 0.72, 3.711, T, 0.5)
+    kp, kd, T, g, b, c = 4.0, 3.6, 0.1, 3.711, 1 / 1.1, 0.18
+    loop = lateral(LateralPlant(b, g, c, 1 / (1.2 * g), 1.2 * g), kp, kd, 0.16, 0.72, T, 0.5)
     x0, theta_d = np.array([0.3, -0.1, 0.02, 0.01]), 0.05
-    # step the sampled plant at 10 Hz by hand: (x, v, theta, q) with the attitude command held
+    # step the sampled plant at 10 Hz by hand: (x, v, theta, q) with the commanded angular
+    # acceleration held; x'' = g theta + c alpha (the canted engines), theta'' = b alpha
     x = x0.copy()
     for _ in range(5):
         acc = kp * (theta_d - x[2]) - kd * x[3]
         th, q = x[2], x[3]
-        x = np.array([x[0] + x[1] * T + 3.711 * (th * T**2 / 2 + q * T**3 / 6 + acc * T**4 / 24),
-                      x[1] + 3.711 * (th * T + q * T**2 / 2 + acc * T**3 / 6),
-                      th + q * T + acc * T**2 / 2, q + acc * T])
+        x = np.array([x[0] + x[1] * T + g * (th * T**2 / 2 + q * T**3 / 6 + b * acc * T**4 / 24) + c * acc * T**2 / 2,
+                      x[1] + g * (th * T + q * T**2 / 2 + b * acc * T**3 / 6) + c * acc * T,
+                      th + q * T + b * acc * T**2 / 2, q + b * acc * T])
     np.testing.assert_allclose(loop.A @ x0 + loop.B[:, 0] * theta_d, x, atol=1e-12)
+    np.testing.assert_allclose(loop.K, [[0.16 / (1.2 * g), 0.72 / (1.2 * g), 0.0, 0.0]], rtol=1e-15)
 
 
 def test_margins_predict_what_the_simulator_does():
     rows = []
     for kp_xy in (0.16, 1.0):
         p = RunParams(controller="linear", kp_xy=kp_xy)
-        rows.append({"run_id": f"k{kp_xy}", **{c: getattr(p, c, None) for c in PLANT_COLUMNS},
-                     "inertia_scale_xx": 1.0, "inertia_scale_yy": 1.0, "inertia_scale_zz": 1.0,
-                     "status": simulate(p).status})
+        rows.append({"run_id": f"k{kp_xy}", **parameter_values(p), "status": simulate(p).status})
     runs = pd.DataFrame(rows)
     m = margins_table(runs, jobs=1)
     stable = m.groupby("run_id")["stable"].all()
@@ -101,7 +110,7 @@ def test_disk_margin_grid_finds_the_sharp_peak_of_a_lightly_damped_loop():
     """A loop with PM ~ 0.1 deg: its |S| peak is narrower than any coarse grid step."""
     import control
 
-    loop = run_loops({**NOMINAL, "kp_xy": 0.491, "kd_xy": 1.248, "mass_scale": 1.0})["x"]
+    loop = run_loops({**NOMINAL, "kp_xy": 0.6, "kd_xy": 1.4})["x"]
     m = loop_margins(loop)
     assert m["stable"] and m["pm_deg"] < 5.0
     L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)
@@ -114,8 +123,8 @@ def assert_same_margins(fast: dict, lib: dict, where: str) -> None:
     assert fast["stable"] == lib["stable"], where
     # the delay margin is PM / w_gc: PM's 0.1 deg over w_gc (two crossovers a hair apart may swap)
     delay_tol = math.radians(0.1) / lib["wgc_rad_s"] if math.isfinite(lib["wgc_rad_s"]) else 1e-4
-    for col, tol in (("gm_db", 0.01), ("pm_deg", 0.1), ("wgc_rad_s", 1e-6), ("wpc_rad_s", 1e-6),
-                     ("delay_margin_s", delay_tol), ("disk_margin", 1e-6)):
+    for col, tol in (("gm_db", 0.01), ("gm_low_db", 0.01), ("pm_deg", 0.1), ("wgc_rad_s", 1e-6),
+                     ("wpc_rad_s", 1e-6), ("delay_margin_s", delay_tol), ("disk_margin", 1e-6)):
         a, b = fast[col], lib[col]
         if math.isnan(b) or math.isinf(b):
             assert a == b or (math.isnan(a) and math.isnan(b)), (where, col, a, b)
@@ -126,6 +135,26 @@ def assert_same_margins(fast: dict, lib: dict, where: str) -> None:
         assert a == pytest.approx(b, abs=0.01), (where, "gm_db_control", a, b)
     else:  # the library's documented pitfall (a round-off gain at z = 1, or inf): the pitfall here too
         assert a == math.inf or a < -100, (where, "gm_db_control", a, b)
+
+
+def closed_loop_stable(loop, gain: float) -> bool:
+    """python-control's verdict: every pole of the loop, scaled by ``gain``, under unit negative
+    feedback (control.feedback) inside the unit circle."""
+    import control
+
+    L = control.ss(loop.A, loop.B, gain * loop.K, 0, dt=loop.T)
+    return bool(np.all(np.abs(control.poles(control.feedback(L, 1))) < 1.0))
+
+
+def assert_gain_margins_are_python_controls_edges(m: dict, loop, where: str) -> None:
+    """gm_db and gm_low_db where python-control's closed loop changes stability: just inside each
+    margin (toward gain 1) it is as stable as at gain 1, just outside it is not."""
+    assert closed_loop_stable(loop, 1.0) == m["stable"], where
+    for col in ("gm_db", "gm_low_db"):
+        if math.isfinite(m[col]):
+            factor, out = 10.0 ** (m[col] / 20.0), 1e-6 * math.copysign(1.0, m[col])
+            assert closed_loop_stable(loop, factor * (1.0 - out)) == m["stable"], (where, col)
+            assert closed_loop_stable(loop, factor * (1.0 + out)) != m["stable"], (where, col)
 
 
 def test_batched_margins_agree_with_python_control_over_the_gain_grid():
@@ -141,18 +170,110 @@ def test_batched_margins_agree_with_python_control_over_the_gain_grid():
     assert any(stable) and not all(stable)
     for (i, name, loop), m in zip(loops, fast):
         assert_same_margins(m, loop_margins(loop), f"plant {i} {name}")
+        assert_gain_margins_are_python_controls_edges(m, loop, f"plant {i} {name}")
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
-       st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0), st.floats(0.5, 3.0),
-       st.sampled_from([0.0, 0.01, 0.05]), st.sampled_from([0.0, 0.05, 0.3]))
-def test_batched_margins_agree_with_python_control_on_drawn_plants(m, jx, jy, jz, kp_xy, kd_xy, kp_z, kd_z,
+@given(st.sampled_from(["linear", "geometric", "weighted_geometric"]), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
+       st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0),
+       st.floats(0.5, 3.0), st.sampled_from([0.0, 0.01, 0.05]), st.sampled_from([0.0, 0.05, 0.3]))
+def test_batched_margins_agree_with_python_control_on_drawn_plants(law, m, jx, jy, jz, kp_xy, kd_xy, kp_z, kd_z,
                                                                    ki_xy, ki_z):
     from analysis.margins.batched import many_margins
 
-    p = {**NOMINAL, "mass_scale": m, "inertia_scale_xx": jx, "inertia_scale_yy": jy, "inertia_scale_zz": jz,
-         "kp_xy": kp_xy, "kd_xy": kd_xy, "kp_z": kp_z, "kd_z": kd_z, "ki_xy": ki_xy, "ki_z": ki_z}
+    try:
+        p = plant(controller=law, mass_scale=m, inertia_scale=(jx, jy, jz), kp_xy=kp_xy, kd_xy=kd_xy, kp_z=kp_z,
+                  kd_z=kd_z, ki_xy=ki_xy, ki_z=ki_z)
+    except ParamError:
+        assume(False)  # not a rigid body (the triangle inequality): no run has it
     loops = run_loops(p)
     for (name, loop), fast in zip(loops.items(), many_margins(list(loops.values()))):
         assert_same_margins(fast, loop_margins(loop), name)
+        assert_gain_margins_are_python_controls_edges(fast, loop, name)
+
+
+@pytest.mark.parametrize("snr,ki", [(40.0, 0.0), (20.0, 0.2)])
+def test_the_margins_of_filtered_loops_are_python_controls(snr, ki):
+    """Every loop of runs that fly the Kalman filter, off nominal: the stored path (many_margins)
+    gives python-control's phase margin on the loop's own state space and its closed loop's edges."""
+    import control
+    from analysis.margins.batched import many_margins
+
+    p = plant(controller="geometric", estimator="kalman", sensor_snr_db=snr, thruster_snr_db=snr, mass_scale=0.85,
+              inertia_scale=(1.2, 0.9, 1.1), ki_z=ki, ki_xy=ki / 10)
+    loops = run_loops(p)
+    for (name, loop), m in zip(loops.items(), many_margins(list(loops.values()))):
+        w = np.geomspace(1e-3, np.pi / loop.T, 6000, endpoint=False)
+        frd = control.frd(control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T), w)
+        _, pm, _, _, wgc, _ = control.stability_margins(frd)
+        assert m["pm_deg"] == pytest.approx(pm, abs=0.01) and m["wgc_rad_s"] == pytest.approx(wgc, rel=1e-3), name
+        assert_gain_margins_are_python_controls_edges(m, loop, name)
+    assert math.isfinite(loop_margins(loops["z"])["gm_low_db"]) == (ki > 0)
+
+
+@pytest.mark.parametrize("ki_z, ki_xy", [(0.2, 0.0), (0.6, 0.0), (0.0, 0.05), (0.0, 0.1)])
+def test_gm_low_db_of_an_integral_loop_is_where_a_scan_below_gain_1_loses_stability(ki_z, ki_xy):
+    """An independent scan of python-control's closed loop (control.feedback) down from gain 1,
+    and python-control's own gain margins of the transfer (stability_margins, returnall): the
+    lower one is the factor below 1 at which the loop loses stability."""
+    import control
+
+    name = "z" if ki_z else "x"
+    loop = run_loops(plant(controller="linear", ki_z=ki_z, ki_xy=ki_xy))[name]
+    m = loop_margins(loop)
+    assert m["stable"] and m["gm_low_db"] < 0
+    grid = np.geomspace(1.0, 0.05, 1500)  # 0.017 dB apart
+    unstable = next(g for g in grid if not closed_loop_stable(loop, g))
+    assert 20 * math.log10(unstable) <= m["gm_low_db"] < 20 * math.log10(unstable) + 0.02
+    num, den = signal.ss2tf(loop.A, loop.B, loop.K, np.zeros((1, 1)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gms = control.stability_margins(control.tf(num[0], den, dt=loop.T), returnall=True)[0]
+    assert min(abs(20 * math.log10(g) - m["gm_low_db"]) for g in gms if 0 < g < 1) < 1e-6
+
+
+def test_a_pd_loop_has_no_lower_gain_margin_and_a_small_one_fails_the_requirement():
+    for name, loop in run_loops(NOMINAL).items():
+        assert math.isnan(loop_margins(loop)["gm_low_db"]), name
+    rows = pd.DataFrame([{"run_id": str(ki), **plant(ki_z=ki)} for ki in (0.2, 0.6)])
+    z = margins_table(rows, jobs=1).set_index(["run_id", "loop"]).loc[[("0.2", "z"), ("0.6", "z")]]
+    assert (z["gm_db"] > 6).all() and (z["pm_deg"] > 30).all() and z["stable"].all()
+    assert z["gm_low_db"].iloc[0] < -6 < z["gm_low_db"].iloc[1]  # continuous-time estimate: ki / (kp kd)
+    assert list(z["meets_requirement"]) == [True, False]
+
+
+def test_the_canted_engines_push_sideways_0_206_newtons_per_newton_metre():
+    """MODEL.md's check value, from its engine formulas (tests/reference_model.py) and numpy's
+    pseudo-inverse; a geometry without cant makes no lateral force."""
+    from reference_model import msl_allocation
+
+    c = math.radians(20.0)
+    alpha = np.radians(45.0 + 90.0 * (np.arange(8) // 2))
+    directions = np.column_stack([-math.sin(c) * np.cos(alpha), -math.sin(c) * np.sin(alpha), np.full(8, math.cos(c))])
+    force = directions.T @ np.linalg.pinv(msl_allocation())  # body force per (u1, M1, M2, M3)
+    k_roll, k_pitch = cant_force(NOMINAL)
+    assert k_pitch == pytest.approx(force[0, 2], rel=1e-12) and k_roll == pytest.approx(-force[1, 1], rel=1e-12)
+    assert k_pitch == pytest.approx(0.206, abs=5e-4) and k_roll == pytest.approx(0.206, abs=5e-4)
+    assert cant_force(plant(engine_cant_deg=0.0)) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("mass", [0.8, 1.25])
+def test_only_the_geometric_laws_lateral_loops_carry_the_mass_ratio(mass):
+    """Without the canted engines' force (no cant), closed forms: the linear law commands tilt =
+    a / g and the trim thrust is m_true g, so its x loop does not move with the true mass; the
+    geometric laws command the direction of m_nom (a + g a3), so theirs gains 20 log10 of it."""
+    def gm(law: str, m: float) -> float:
+        return loop_margins(run_loops(plant(controller=law, mass_scale=m, engine_cant_deg=0.0))["x"])["gm_db"]
+
+    assert gm("linear", mass) == pytest.approx(gm("linear", 1.0), abs=1e-9)
+    for law in ("geometric", "weighted_geometric"):
+        assert gm(law, mass) == pytest.approx(gm("linear", 1.0) + 20 * math.log10(mass), abs=1e-9)
+
+
+def test_the_canted_engines_force_leads_the_lateral_loop():
+    """The moment that tilts the vehicle also pushes it the way the tilt will: more margin than the
+    same loop without it (the 0.8 dB the flown vehicle had over the loop that left it out)."""
+    with_cant = loop_margins(run_loops(NOMINAL)["x"])
+    without = loop_margins(lateral(replace(lateral_plant(NOMINAL, "x"), cant=0.0), 4.0, 3.6, 0.16, 0.72, 0.1, 0.5))
+    assert with_cant["gm_db"] - without["gm_db"] == pytest.approx(0.77, abs=0.01)
+    assert with_cant["pm_deg"] > without["pm_deg"]

@@ -5,7 +5,10 @@ for a mass scale s, here s ~ N(1.01, 0.05), so P(final_err_m > c) is the sum of 
 normal tails (8.4e-5 too heavy, 1.6e-5 too light). Each study is an ordinary one of its own
 seed (pipeline run, then the design's table, analysis/coverage.py); a 95% interval must hold
 the truth in 90% of them at least, and the coefficient of variation a study reports must be,
-on average, within 25% of the spread of the estimates over the studies.
+on average, within 25% of the spread of the estimates over the studies. Subset simulation flies
+3 replications of 300 runs per level, below the default 4 x 1000 to fit in ten minutes: so few
+runs per level bias each replication upward (+8 to 13%, benchmarks/rare_event_estimators.py),
+which its interval has to cover too.
 """
 
 import pytest

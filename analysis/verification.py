@@ -138,6 +138,9 @@ def adaptive_rows(case_runs: pd.DataFrame, spec: Spec, result, reliability: floa
         if result is None:
             return {"reliability": Verdict(UNDECIDED, math.nan, confidence, n, "the design's interval",
                                            "the estimate is not finished (pipeline run)")}
+        if math.isnan(result.p_fail):  # no estimate: where the levels stopped is no confidence bound
+            return {"reliability": Verdict(UNDECIDED, math.nan, confidence, n, "the design's estimate",
+                                           f"no estimate: {result.note}")}
         v = rare_event_verdict(result.ci_lo, result.ci_hi, reliability, confidence, result.n_runs)
         return {"reliability": Verdict(**{**asdict(v), "note": "; ".join(
             filter(None, [v.note, f"failure: {spec.rare_event.describe()} or not ok", result.note]))})}

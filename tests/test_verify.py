@@ -247,3 +247,30 @@ def test_a_requirement_no_run_measured_is_listed_apart_and_does_not_hold_the_gat
     assert result.all_verified, result.table[["requirement", "verdict", "note"]]
     assert main(["verify", str(tmp_path / "s"), "--strict"]) == 0
     assert "osc_tilt_deg_max" in capsys.readouterr().out
+
+
+def test_a_rare_event_design_that_reached_no_failure_is_undecided_not_verified(write_spec, tmp_path):
+    # no level reaches the failure set: the design says where its levels stopped (p0^max_levels),
+    # which is no confidence bound, so reliability is undecided whatever is asked
+    spec = write_spec("""
+        [study]
+        name = "unreached"
+        seed = 1
+        [simulation]
+        duration_s = 60.0
+        dynamics_hz = 100
+        [trajectory]
+        kind = "hover"
+        [controller]
+        kind = "linear"
+        [dispersions]
+        mass_scale = { dist = "normal", mean = 1.0, std = 0.05 }
+        [rare_event]
+        failure = "final_err_m > 1000.0"
+        samples_per_level = 20
+        p0 = 0.1
+        max_levels = 2
+        """)
+    run_study(spec, tmp_path / "s", **QUIET)
+    row = verification(tmp_path / "s", reliability=0.9, jobs=1).table.iloc[0]
+    assert (row["requirement"], row["verdict"]) == ("reliability", "undecided") and "no estimate" in row["note"]

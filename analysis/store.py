@@ -9,7 +9,7 @@ from typing import Any
 import pandas as pd
 
 from pipeline.expand.runs import run_ids
-from pipeline.expand import adaptive, stopping  # modules, not their names: stopping uses analysis.stats
+from pipeline.expand import adaptive, stopping
 from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.load import load_spec
 from pipeline.store.row import AXES

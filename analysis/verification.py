@@ -22,7 +22,8 @@ import numpy as np
 import pandas as pd
 
 from analysis.margins.table import margins_table
-from analysis.stats.summary import fails_requirements, in_sweep_order, is_random
+from analysis.stats.summary import in_sweep_order, is_random
+from pipeline.inference.requirements import fails_requirements
 from analysis.stats.verdicts import (REFUTED, UNDECIDED, VERIFIED, Verdict, margin_verdict, metric_verdict,
                                      rare_event_verdict, reliability_verdict, search_verdict, sequential_verdict)
 from analysis.store import case_columns, load, study

@@ -14,7 +14,7 @@ import sys
 import numpy as np
 from scipy import stats
 
-from analysis.stats.sequential import Design, claim_design, look_sizes, operating
+from pipeline.inference.sequential import Design, claim_design, look_sizes, operating
 
 
 def naive_design(batch: int, top: int, reliability: float, confidence: float) -> Design:

@@ -13,7 +13,7 @@ import pytest
 from scipy import stats
 
 from analysis.stats.failure_drivers import by_quintile, failure_drivers, holm
-from analysis.stats.intervals import success_lower_bound, tolerance_bound
+from pipeline.inference.intervals import success_lower_bound, tolerance_bound
 from analysis.stats.sensitivity import sobol_indices
 from conftest import assert_refused, assert_resumes_to, sorted_rows
 from pipeline.cli import main
@@ -287,7 +287,7 @@ def test_stopping_csv_and_summary_give_the_designs_exact_figures_and_one_experim
                                                                                                  tmp_path):
     """Every run fails a requirement: the noisy case's claim is refuted at its first look (10 of
     10 failed: Clopper-Pearson's interval then), the noise-free case is one failed experiment."""
-    from analysis.stats.sequential import claim_design, operating
+    from pipeline.inference.sequential import claim_design, operating
 
     spec = write_spec(HEAD + "[simulation]\nduration_s = 1.0\n[sweep]\nsnr_db = [inf, 30.0]\n"
                       "[requirements]\nmse_z_max = 1e-12\n"

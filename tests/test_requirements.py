@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.stats.requirements import fails_requirements, not_judged
+from pipeline.inference.requirements import fails_requirements, not_judged
 from analysis.stats.summary import summary
 from conftest import assert_refused
 from pipeline.cli import main

@@ -12,9 +12,9 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from analysis.stats.intervals import success_lower_bound, success_upper_bound
-from analysis.stats.intervals import clopper_pearson_halfwidths
-from analysis.stats.sequential import claim_design, interval, look_sizes, operating, stopping_design
+from pipeline.inference.intervals import success_lower_bound, success_upper_bound
+from pipeline.inference.intervals import clopper_pearson_halfwidths
+from pipeline.inference.sequential import claim_design, interval, look_sizes, operating, stopping_design
 from pipeline.expand.stopping import CaseState, claim_verdict, estimate, judge, rule_design
 from pipeline.spec.designs import Stopping
 

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from analysis.stats.intervals import (mean_interval, proportion_interval, spearman_interval,
+from pipeline.inference.intervals import (mean_interval, proportion_interval, spearman_interval,
                                       success_lower_bound, zero_failure_runs)
 from analysis.stats.paired import paired
 from analysis.stats.summary import summary

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from analysis.stats.intervals import mean_interval, proportion_interval
+from pipeline.inference.intervals import mean_interval, proportion_interval
 
 LOOP_METRIC = {"x": "mse_x", "y": "mse_y", "z": "mse_z", "roll": "max_tilt_deg", "pitch": "max_tilt_deg",
                "yaw": "max_tilt_deg"}

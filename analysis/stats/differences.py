@@ -11,7 +11,7 @@ import math
 import numpy as np
 from scipy import stats
 
-from analysis.stats.intervals import CONFIDENCE, mean_interval, proportion_interval
+from pipeline.inference.intervals import CONFIDENCE, mean_interval, proportion_interval
 
 Interval = tuple[float, float, float]  # (estimate, low, high)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from analysis.stats.intervals import spearman_interval
+from pipeline.inference.intervals import spearman_interval
 from analysis.stats.summary import METRICS
 
 

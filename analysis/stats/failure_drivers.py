@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from analysis.stats.intervals import proportion_interval
-from analysis.stats.summary import fails_requirements
+from pipeline.inference.intervals import proportion_interval
+from pipeline.inference.requirements import fails_requirements
 
 
 COLUMNS = ["parameter", "ks_stat", "p_value", "p_holm", "n_fail", "n_pass", "note"]

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from analysis.stats.intervals import mean_interval, proportion_interval
+from pipeline.inference.intervals import mean_interval, proportion_interval
 from analysis.stats.summary import is_random
 
 

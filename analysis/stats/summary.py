@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.stats.intervals import (mean_interval, proportion_interval, success_lower_bound,
+from pipeline.inference.intervals import (mean_interval, proportion_interval, success_lower_bound,
                                       tolerance_bound, zero_failure_runs)
-from analysis.stats.requirements import broken, fails_requirements, not_judged
+from pipeline.inference.requirements import broken, fails_requirements, not_judged
 
 METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m", "final_err_m",
            "osc_tilt_deg")  # every metric of a run (MODEL.md, "Outputs of one run"; "Oscillation")

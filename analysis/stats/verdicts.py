@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from analysis.stats.intervals import success_lower_bound, success_upper_bound, tolerance_bound
+from pipeline.inference.intervals import success_lower_bound, success_upper_bound, tolerance_bound
 
 VERIFIED, REFUTED, UNDECIDED = "verified", "refuted", "undecided"
 COVERAGE = 0.95  # the share of runs a <metric>_max / _min verdict is about (STUDIES.md: 95/95)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from analysis.stats.requirements import (broken, fails_requirements, not_judged, requirement_label,
+from pipeline.inference.requirements import (broken, fails_requirements, not_judged, requirement_label,
                                          run_requirements)
 from pipeline.expand.runs import case_label, cases
 from pipeline.spec.load import Spec

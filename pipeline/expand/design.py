@@ -108,7 +108,7 @@ def design_warnings(spec: Spec) -> list[str]:
         return [f"warning: {what} = {n} is not a power of two: Sobol' points keep their balance "
                 f"properties only at powers of two (say {1 << n.bit_length()})"]
     if spec.stopping and spec.stopping.claim:
-        from analysis.stats.sequential import claim_design  # scipy.stats: only for a claim
+        from pipeline.inference.sequential import claim_design  # scipy.stats: only for a claim
 
         st = spec.stopping
         if max(claim_design(st.batch, st.max_replicates, *st.claim).lower) < 0:

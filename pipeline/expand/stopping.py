@@ -5,7 +5,7 @@ boundary n, once replicates 0..n-1 of a case are all stored, its targets are
 judged on exactly those rows (never on which runs finished first): the 95%
 Clopper-Pearson half-width of P(fail), the 95% t half-width of each metric's
 mean, and a reliability claim shown or refuted by the boundaries of its
-group-sequential design (``analysis/stats/sequential.py``), whose error over
+group-sequential design (``pipeline/inference/sequential.py``), whose error over
 the whole sequence of looks is at most 1 - confidence. A case closes at the
 first boundary where all hold, or at ``max_replicates``. The decision is a
 function of the stored rows alone, so ``--jobs``, order and interruptions give
@@ -22,10 +22,10 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from analysis.stats.intervals import (clopper_pearson_halfwidths, mean_interval, proportion_interval,
+from pipeline.inference.intervals import (clopper_pearson_halfwidths, mean_interval, proportion_interval,
                                       success_lower_bound)
-from analysis.stats.sequential import Design, claim_design, interval, look_sizes, operating, stopping_design
-from analysis.stats.summary import fails_requirements
+from pipeline.inference.sequential import Design, claim_design, interval, look_sizes, operating, stopping_design
+from pipeline.inference.requirements import fails_requirements
 from pipeline.expand.runs import cases, expand
 from pipeline.spec.designs import Stopping
 from pipeline.spec.load import Spec

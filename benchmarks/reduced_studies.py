@@ -34,11 +34,12 @@ CUTS = {  # (table, key): the largest value kept
 
 
 def reduced(spec: dict) -> dict:
-    """The spec with every size in CUTS cut to at most its value (a duration is set if absent)."""
+    """The spec with every size in CUTS that it gives cut to at most its value, and its flight time
+    (the default 100 s when it gives none) too."""
+    spec.setdefault("simulation", {}).setdefault("duration_s", 100.0)
     for (table, key), most in CUTS.items():
-        section = spec.setdefault(table, {}) if (table, key) == ("simulation", "duration_s") else spec.get(table)
-        if section is not None:
-            section[key] = min(section.get(key, most), most)
+        if key in spec.get(table, {}):
+            spec[table][key] = min(spec[table][key], most)
     return spec
 
 

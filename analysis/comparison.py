@@ -24,7 +24,8 @@ from analysis.stats.differences import (mcnemar_exact, mean_change_from, newcomb
 from analysis.stats.summary import METRICS, fails_requirements, in_sweep_order, is_random
 from analysis.store import case_columns, load, study
 from pipeline.errors import SpecError
-from pipeline.spec.load import Spec, load_spec
+from pipeline.spec.load import load_spec
+from pipeline.spec.study import Spec
 
 COLUMNS = ["metric", "base_mean", "cand_mean", "diff", "diff_lo", "diff_hi", "paired", "n_pairs", "p_fail_base",
            "p_fail_cand", "p_fail_diff_lo", "p_fail_diff_hi"]  # STUDIES.md's, after the case columns

@@ -8,11 +8,11 @@ from typing import Any
 
 import pandas as pd
 
-from pipeline.expand.runs import run_ids
+from pipeline.expand.cases import run_ids
 from pipeline.expand import adaptive, stopping
 from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.load import load_spec
-from pipeline.store.row import AXES
+from pipeline.vocabulary import INERTIA_AXES as AXES
 from pipeline.store.inventory import study_rows, version_rows
 from pipeline.store.store import Store
 

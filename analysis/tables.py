@@ -21,11 +21,12 @@ from analysis.stats.summary import in_sweep_order, summary
 from analysis.stats.table1 import flight_values, notes, table1
 from pipeline.expand.adaptive import progress, stored_rows
 from pipeline.expand.rare_event import in_failure_set
-from pipeline.expand.runs import cases as cases_of
+from pipeline.expand.cases import cases as cases_of
 from pipeline.expand.stopping import case_states, design_figures, estimate
 from pipeline.sim.params import VECTOR_FIELDS
-from pipeline.spec.load import Spec, load_spec
-from pipeline.store.row import AXES
+from pipeline.spec.load import load_spec
+from pipeline.spec.study import Spec
+from pipeline.vocabulary import INERTIA_AXES as AXES
 
 NUMERIC_SWEEPS = ("kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "weight",
                   "snr_db", "mass_scale")

@@ -29,8 +29,9 @@ from analysis.stats.verdicts import (REFUTED, UNDECIDED, VERIFIED, Verdict, marg
 from analysis.store import case_columns, load, study
 from pipeline.expand import adaptive, stopping
 from pipeline.errors import SpecError
-from pipeline.expand.runs import case_label, cases
-from pipeline.spec.load import MARGIN_REQUIREMENTS, Spec, load_spec
+from pipeline.expand.cases import case_label, cases
+from pipeline.spec.load import load_spec
+from pipeline.spec.study import MARGIN_REQUIREMENTS, Spec
 
 COLUMNS = ["requirement", "verdict", "bound", "confidence", "n"]  # STUDIES.md's, after the case columns
 EXTRA = ["limit", "method", "note"]

@@ -33,7 +33,7 @@ import psutil  # noqa: E402
 
 from bench_sim import FLOOR_ARGS, floor_rk4, floor_seconds  # noqa: E402
 from pipeline.commands.run import run_study  # noqa: E402
-from pipeline.expand.runs import expand  # noqa: E402
+from pipeline.expand.cases import expand  # noqa: E402
 from pipeline.spec import load_spec  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]

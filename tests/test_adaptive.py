@@ -239,7 +239,7 @@ def test_a_worst_case_search_of_an_interior_minimum_beats_random_search_of_its_b
 
     import numpy as np
 
-    from pipeline.expand.runs import replicate_seed
+    from pipeline.expand.cases import replicate_seed
     from pipeline.sim import RunParams, simulate
 
     spec = write_spec("""
@@ -374,7 +374,7 @@ def test_a_bad_adaptive_design_exits_2_naming_the_key(tmp_path, monkeypatch, tex
 
 def test_a_failure_of_several_conditions_is_any_of_them_by_relative_margin():
     from pipeline.expand.rare_event import in_failure_set, limit_value
-    from pipeline.spec.designs import RareEvent
+    from pipeline.spec.study import RareEvent
 
     r = RareEvent("subset", (("mse_z", True, 1.0), ("max_tilt_deg", True, 30.0)), 100, 0.1, 5)
     row = {"status": "ok", "mse_z": 0.5, "max_tilt_deg": 20.0}

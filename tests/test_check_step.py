@@ -10,10 +10,10 @@ import pytest
 from conftest import cli
 from pipeline.cli import main
 from pipeline.commands.check_step import changes, check_step, sample_runs
-from pipeline.expand.runs import expand
+from pipeline.expand.cases import expand
 from pipeline.sim import simulate
 from pipeline.spec import load_spec
-from pipeline.store.row import METRIC_COLUMNS
+from pipeline.vocabulary import METRICS
 
 SPEC = """
 [study]
@@ -42,7 +42,7 @@ def test_the_changes_are_those_of_the_sampled_runs_flown_at_each_rate(write_spec
     flown = {hz: [simulate(dataclasses.replace(r.params, dynamics_hz=hz)).metrics for r in runs]
              for hz in (1000, 500, 200, 100)}
     for (_, row), hz in zip(table.iterrows(), (500, 200, 100)):
-        for m in METRIC_COLUMNS:
+        for m in METRICS:
             ref = np.array([f[m] for f in flown[1000]])
             new = np.array([f[m] for f in flown[hz]])
             if np.isnan(ref).all():  # osc_tilt_deg: these runs fly too short to measure it
@@ -73,7 +73,7 @@ def test_a_rate_that_the_attitude_loop_does_not_divide_is_skipped_and_said(write
 
 
 def test_a_change_is_relative_to_the_largest_reference_value_and_status_changes_are_counted():
-    ref = pd.DataFrame({m: [1.0, -4.0] for m in METRIC_COLUMNS} | {"status": ["ok", "ok"]})
+    ref = pd.DataFrame({m: [1.0, -4.0] for m in METRICS} | {"status": ["ok", "ok"]})
     new = ref.copy()
     new.loc[0, "mse_z"] = 1.2          # 0.2 / 4
     new.loc[1, "fuel_kg"] = math.nan   # a run that ended without the metric is not compared

@@ -19,7 +19,7 @@ from conftest import assert_refused, assert_resumes_to, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
-from pipeline.expand.runs import cases, expand
+from pipeline.expand.cases import cases, expand
 from pipeline.expand.stopping import case_states
 from pipeline.spec import load_spec
 from pipeline.store.store import Store
@@ -309,7 +309,7 @@ def test_stopping_csv_and_summary_give_the_designs_exact_figures_and_one_experim
 
 
 def test_a_claim_no_look_can_show_is_said_before_it_runs(write_spec, tmp_path):
-    from pipeline.expand.design import design_warnings
+    from pipeline.expand.draws import design_warnings
 
     spec = load_spec(stopping_spec(write_spec, "batch = 10\nmax_replicates = 100\n"
                                    "claim = { reliability = 0.999, confidence = 0.95 }"))
@@ -350,3 +350,20 @@ def test_sobol_indices_need_two_columns_and_a_vector_takes_one_correlation(tmp_p
                    '[[correlation]]\nparams = ["mass_scale", "inertia_scale"]\nrho = 0.3\n'
                    '[[correlation]]\nparams = ["kp_z", "inertia_scale"]\nrho = 0.3\n',
                    "correlation[1].params", "correlated already")
+
+
+def test_the_success_run_size_is_openturns_wilks_and_matches_the_former_order_statistic_count() -> None:
+    """zero_failure_runs takes ot.Wilks.ComputeSampleSize; it gives what QuantileConfidence's
+    minimum sample size for the largest value gave before, and the least n whose zero-failure
+    lower bound (scipy's exact binomial) reaches the reliability."""
+    from pipeline.inference.intervals import quantile_confidence, zero_failure_runs
+
+    for r, c in [(0.9, 0.9), (0.95, 0.95), (0.99, 0.95), (0.999, 0.95), (0.9973, 0.90), (0.99, 0.5),
+                 (0.9999, 0.999), (0.8, 0.99)]:
+        n = zero_failure_runs(r, c)
+        assert n == int(quantile_confidence(r, c).computeUnilateralMinimumSampleSize(0, True)), (r, c)
+        # OpenTURNS rounds n = log(1 - c) / log(r) in floating point: at 0.9999 / 0.999 its n falls
+        # 1e-10 short of the reliability (the former count did the same)
+        assert success_lower_bound(0, n, c) >= r - 1e-9 and r > success_lower_bound(0, n - 1, c), (r, c)
+    assert (zero_failure_runs(0.99, 0.95), zero_failure_runs(0.999, 0.95), zero_failure_runs(0.9973, 0.90)) == (
+        299, 2995, 852)

@@ -11,8 +11,8 @@ import pytest
 
 from pipeline.cli import main, parser
 from pipeline.sim.params import parameter_fields
-from pipeline.spec.designs import DESIGN_TABLES, RARE_EVENT_KEYS, STOPPING_KEYS, WORST_CASE_KEYS
-from pipeline.spec.load import STUDY_KEYS, spec_key_of
+from pipeline.spec.keys import DESIGN_TABLES, RARE_EVENT_KEYS, STOPPING_KEYS, STUDY_KEYS, WORST_CASE_KEYS
+from pipeline.spec.parameters import spec_key_of
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = (ROOT / "docs" / "spec.md").read_text()

@@ -5,8 +5,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from pipeline.expand.runs import expand
-from pipeline.expand.runs import replicate_seed
+from pipeline.expand.cases import expand
+from pipeline.expand.cases import replicate_seed
 from pipeline.spec import load_spec
 from pipeline.spec.dispersions import Dispersion
 

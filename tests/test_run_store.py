@@ -297,7 +297,7 @@ def test_a_store_path_that_cannot_be_a_store_is_a_one_line_usage_error(tiny_spec
 
 def test_run_status_and_analyze_agree_on_the_rows_of_the_spec(tiny_spec, write_spec, tmp_path, capsys):
     import analysis
-    from pipeline.expand.runs import run_ids
+    from pipeline.expand.cases import run_ids
     from pipeline.spec import load_spec
 
     a, b = tmp_path / "a", tmp_path / "b"

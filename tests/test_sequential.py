@@ -16,7 +16,7 @@ from pipeline.inference.intervals import success_lower_bound, success_upper_boun
 from pipeline.inference.intervals import clopper_pearson_halfwidths
 from pipeline.inference.sequential import claim_design, interval, look_sizes, operating, stopping_design
 from pipeline.expand.stopping import CaseState, claim_verdict, estimate, judge, rule_design
-from pipeline.spec.designs import Stopping
+from pipeline.spec.study import Stopping
 
 DESIGNS = [(50, 3000, 0.99, 0.95), (10, 300, 0.8, 0.95), (25, 500, 0.9, 0.9), (1, 200, 0.95, 0.95),
            (100, 5000, 0.999, 0.95), (7, 100, 0.7, 0.99)]

@@ -23,9 +23,9 @@ import analysis
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.commands.status import store_status
-from pipeline.expand.runs import cases
+from pipeline.expand.cases import cases
 from pipeline.spec import load_spec
-from pipeline.spec.load import PARAMS, table_key
+from pipeline.spec.parameters import PARAMS, table_key
 
 QUIET = {"quiet": True, "say": lambda s: None}
 

@@ -10,8 +10,9 @@ from analysis.store import load
 from analysis.tables import Analysis, analyze
 from pipeline.commands import Print
 from pipeline.commands.status import open_store
-from pipeline.expand.runs import run_ids
-from pipeline.spec.load import SpecError, load_spec
+from pipeline.expand.cases import run_ids
+from pipeline.errors import SpecError
+from pipeline.spec.load import load_spec
 from pipeline.store.inventory import take_inventory
 from pipeline.store.store import Store, atomic_write_bytes, atomic_write_table
 

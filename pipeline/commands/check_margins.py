@@ -15,7 +15,7 @@ from pipeline.commands import Print
 from pipeline.commands.check_step import sample_runs
 from pipeline.errors import SpecError
 from pipeline.expand.run import Run
-from pipeline.expand.runs import expand
+from pipeline.expand.cases import expand
 from pipeline.spec.load import load_spec
 from pipeline.store.row import parameter_values
 

@@ -13,9 +13,9 @@ import pandas as pd
 
 from pipeline.commands import Print
 from pipeline.expand.run import Run
-from pipeline.expand.runs import expand
+from pipeline.expand.cases import expand
 from pipeline.spec.load import load_spec
-from pipeline.store.row import METRIC_COLUMNS
+from pipeline.vocabulary import METRICS
 
 DIVISORS = (1, 2, 5, 10)  # the spec's rate and 1/2, 1/5, 1/10 of it
 
@@ -59,7 +59,7 @@ def changes(reference: pd.DataFrame, coarse: pd.DataFrame) -> dict[str, float]:
     (a scale of the metric that a zero in one run cannot blow up), NaN for a metric no run measured
     at both rates (osc_tilt_deg below 40 s of flight); and how many runs changed status."""
     out: dict[str, float] = {}
-    for m in METRIC_COLUMNS:
+    for m in METRICS:
         ref, new = reference[m].to_numpy(float), coarse[m].to_numpy(float)
         both = np.isfinite(ref) & np.isfinite(new)
         if not both.any():
@@ -104,7 +104,7 @@ def check_step(spec_path: str | Path, sample: int = 8, tolerance: float = 1e-4, 
         return result
     with pd.option_context("display.width", 200, "display.float_format", "{:.2g}".format):
         say(result.to_string(index=False))
-    within = result[(result[list(METRIC_COLUMNS)].max(axis=1) < tolerance) & (result["status_changes"] == 0)]
+    within = result[(result[list(METRICS)].max(axis=1) < tolerance) & (result["status_changes"] == 0)]
     if within.empty:
         say(f"no coarser rate keeps every metric within {tolerance:g} (relative): keep the spec's rate")
     else:

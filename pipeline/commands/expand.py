@@ -7,11 +7,11 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.commands import Print
-from pipeline.expand.design import design_warnings
-from pipeline.expand.runs import cases, estimated_seconds
-from pipeline.spec.designs import vertex_count
-from pipeline.spec.load import Spec
+from pipeline.expand.draws import design_warnings
+from pipeline.expand.cases import cases, estimated_seconds
+from pipeline.spec.box import vertex_count
 from pipeline.spec.load import load_spec
+from pipeline.spec.study import Spec
 from pipeline.spec.unjudged import unjudged_notes
 from pipeline.version import CODE_VERSION, cache_base
 

@@ -9,14 +9,15 @@ from pathlib import Path
 from pipeline.commands import Print
 from pipeline.commands.status import open_store
 from pipeline.execute.worker import simulate_runs
-from pipeline.expand.runs import expand
-from pipeline.spec.load import SpecError, load_spec
-from pipeline.store.row import METRIC_COLUMNS
+from pipeline.expand.cases import expand
+from pipeline.errors import SpecError
+from pipeline.spec.load import load_spec
+from pipeline.vocabulary import METRICS
 from pipeline.expand.adaptive import progress, stored_rows
 from pipeline.store.inventory import study_rows, version_rows
 from pipeline.version import CODE_VERSION
 
-CHECKED = ("status", "cause", "t_end_s") + METRIC_COLUMNS
+CHECKED = ("status", "cause", "t_end_s") + METRICS
 
 
 def same(a: object, b: object) -> bool:

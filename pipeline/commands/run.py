@@ -14,9 +14,12 @@ from typing import Any, Iterable
 from pipeline.commands import Print
 from pipeline.expand.run import Run
 from pipeline.execute.runner import execute
-from pipeline.expand.design import design_warnings
-from pipeline.expand.runs import case_label, cases, estimated_seconds, expand, run_ids
-from pipeline.spec.load import Spec, SpecError, load_spec, resolved_document
+from pipeline.expand.draws import design_warnings
+from pipeline.expand.cases import case_label, cases, estimated_seconds, expand, run_ids
+from pipeline.errors import SpecError
+from pipeline.spec.document import resolved_document
+from pipeline.spec.load import load_spec
+from pipeline.spec.study import Spec
 from pipeline.spec.unjudged import unjudged_notes
 from pipeline.store.inventory import STATE_COLUMNS, Inventory, study_rows, take_inventory, version_rows
 from pipeline.store.store import Store

@@ -7,9 +7,11 @@ from dataclasses import replace
 from pathlib import Path
 
 from pipeline.commands import Print
-from pipeline.expand.runs import case_label, cases, run_ids
+from pipeline.expand.cases import case_label, cases, run_ids
 from pipeline.expand.stopping import case_states, limits, run_ids_within
-from pipeline.spec.load import Spec, SpecError, load_spec
+from pipeline.errors import SpecError
+from pipeline.spec.load import load_spec
+from pipeline.spec.study import Spec
 from pipeline.expand.adaptive import progress, stored_rows
 from pipeline.store.inventory import STATE_COLUMNS, study_rows, take_inventory, version_rows
 from pipeline.store.store import Store, StoredRows

@@ -7,11 +7,12 @@ import pandas as pd
 
 from pipeline.inference.requirements import (broken, fails_requirements, not_judged, requirement_label,
                                          run_requirements)
-from pipeline.expand.runs import case_label, cases
-from pipeline.spec.load import Spec
+from pipeline.expand.cases import case_label, cases
+from pipeline.spec.study import Spec
 from pipeline.store.inventory import STATE_COLUMNS, study_rows, version_rows
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
+from pipeline.vocabulary import MSE_METRICS
 
 
 def summary_text(spec: Spec, store: Store, expected: set[str]) -> str:
@@ -48,7 +49,7 @@ def summary_table(spec: Spec, rows: pd.DataFrame) -> pd.DataFrame:
     out = pd.DataFrame({"n": g.size()})
     for status in ("ok", "diverged", "error"):
         out[status] = g["status"].apply(lambda s, status=status: int((s == status).sum()))
-    for m in ("mse_x", "mse_y", "mse_z"):
+    for m in MSE_METRICS:
         out[m] = g[m].mean()
     out["P(fail)"] = g["_fail"].mean()
     for column in flags.columns[1:]:

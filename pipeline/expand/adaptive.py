@@ -16,10 +16,10 @@ from pipeline.errors import ReplayError
 from pipeline.expand.importance import importance
 from pipeline.expand.points import Evaluate
 from pipeline.expand.run import Run
-from pipeline.expand.runs import Case, case_label
+from pipeline.expand.cases import Case, case_label
 from pipeline.expand.subset import subset
 from pipeline.expand.worst_case import worst
-from pipeline.spec.load import Spec
+from pipeline.spec.study import Spec
 
 
 class Incomplete(Exception):
@@ -68,7 +68,7 @@ class Progress:
 
 def progress(spec: Spec, stored: dict[str, dict]) -> Progress:
     """Replay every case against the stored rows (run id -> row), flying nothing."""
-    from pipeline.expand.runs import cases
+    from pipeline.expand.cases import cases
 
     asked: dict[str, Run] = {}
     base = lookup(stored)

@@ -26,10 +26,11 @@ import math
 import numpy as np
 
 from pipeline.expand.points import Evaluate, case_seed, point_run
-from pipeline.expand.rare_event import (LimitState, RareResult, dimension_names, event_threshold, in_failure_set,
-                                        joint_distribution, limit_value, threshold_event)
-from pipeline.expand.runs import Case, replicate_seed
-from pipeline.spec.load import Spec
+from pipeline.expand.rare_event import (LimitState, RareResult, event_threshold, in_failure_set, limit_value,
+                                        threshold_event)
+from pipeline.expand.cases import Case, replicate_seed
+from pipeline.spec.joint import column_names, openturns_distribution
+from pipeline.spec.study import Spec
 
 BATCHES = 10  # the samples are flown in this many batches
 DEFENSIVE = 0.1  # the nominal density's share of the sampling mixture
@@ -81,12 +82,12 @@ def importance(spec: Spec, case: Case, evaluate: Evaluate) -> RareResult:
     r = spec.rare_event
     stages = Stages(spec, case, evaluate)
     limit = LimitState(stages)
-    joint = joint_distribution(spec)
+    joint = openturns_distribution(spec.dispersions, spec.correlations)
     event = threshold_event(spec, limit, joint)
     ot.RandomGenerator.SetSeed(case_seed(spec, case))
     forms, spent = design_points(event, joint, limit, r.search_budget, event_threshold(r)[1])
     forms.sort(key=lambda f: f.getHasoferReliabilityIndex())
-    names = dimension_names(spec)
+    names = column_names(spec.dispersions)
     points = [dict(zip(names, map(float, f.getPhysicalSpaceDesignPoint()))) for f in forms]
     betas = [float(f.getHasoferReliabilityIndex()) for f in forms]
     searched = RareResult(math.nan, math.nan, 1, [], len(stages.distinct), design_points=points, betas=betas)

@@ -8,10 +8,10 @@ from typing import Callable
 import numpy as np
 
 from pipeline.expand.run import Run
-from pipeline.expand.runs import Case, digest
+from pipeline.expand.cases import Case, digest
 from pipeline.sim.params import ParamError
 from pipeline.spec.dispersions import as_parameters
-from pipeline.spec.load import Spec
+from pipeline.spec.study import Spec
 from pipeline.store.row import refused_columns
 
 Evaluate = Callable[[list[Run]], list[dict]]  # runs -> their stored rows (status and metrics)

@@ -1,6 +1,7 @@
 """``[rare_event]``: what the two estimators share (pipeline/expand/subset.py,
 pipeline/expand/importance.py): the failure event as OpenTURNS sees it, the limit state it
-calls, and the estimate they return.
+calls, and the estimate they return. The joint distribution they explore is
+``pipeline/spec/joint.py``'s ``openturns_distribution``.
 
 OpenTURNS calls the limit state for batches of points, and each batch is flown as ordinary
 runs. Whatever the limit state raises (a replay that reached runs the store lacks, Ctrl-C)
@@ -11,16 +12,13 @@ exception so that the estimator raises it as it was, never an estimate built on 
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-from pipeline.spec.designs import RareEvent, correlation_matrix
-from pipeline.spec.load import Spec
-from pipeline.store.row import AXES
+from pipeline.spec.study import RareEvent, Spec
 
 BIG = 1e300  # a failed run's limit-state value: far on the failure side
 
@@ -62,31 +60,6 @@ class LimitState:
         """Raise what the batch function raised, unless it is of an ``expected`` type."""
         if self.raised is not None and not isinstance(self.raised, expected):
             raise self.raised
-
-
-def joint_distribution(spec: Spec):
-    """The dispersions' joint distribution in OpenTURNS: the same marginals and Gaussian copula."""
-    import openturns as ot
-
-    marginals = []
-    for d in spec.dispersions:
-        a = dict(d.args)
-        one = (ot.Uniform(a["low"], a["high"]) if d.dist == "uniform" else ot.Normal(a["mean"], a["std"])
-               if d.dist == "normal" else ot.TruncatedNormal(a["mean"], a["std"], a["low"], a["high"]))
-        marginals += [one] * d.width
-    joint = ot.JointDistribution(marginals)
-    if spec.correlations:
-        C = correlation_matrix(spec.dispersions, spec.correlations)
-        R = ot.CorrelationMatrix(len(C))
-        for i, j in itertools.product(range(len(C)), repeat=2):
-            R[i, j] = float(C[i, j])
-        joint.setCopula(ot.NormalCopula(R))
-    return joint
-
-
-def dimension_names(spec: Spec) -> list[str]:
-    """A name per dimension of the dispersions' space (a per-axis vector's axes apart)."""
-    return [n for d in spec.dispersions for n in ([f"{d.name}_{a}" for a in AXES] if d.per_axis else [d.name])]
 
 
 def limit_value(row: dict, conditions: tuple[tuple[str, bool, float], ...]) -> float:

@@ -26,9 +26,8 @@ from pipeline.inference.intervals import (clopper_pearson_halfwidths, mean_inter
                                       success_lower_bound)
 from pipeline.inference.sequential import Design, claim_design, interval, look_sizes, operating, stopping_design
 from pipeline.inference.requirements import fails_requirements
-from pipeline.expand.runs import cases, expand
-from pipeline.spec.designs import Stopping
-from pipeline.spec.load import Spec
+from pipeline.expand.cases import cases, expand
+from pipeline.spec.study import Spec, Stopping
 
 
 @dataclass(frozen=True)

@@ -28,10 +28,10 @@ import numpy as np
 from scipy import stats
 
 from pipeline.expand.points import Evaluate, case_seed, point_run
-from pipeline.expand.rare_event import (LimitState, RareResult, event_threshold, joint_distribution, limit_value,
-                                        threshold_event)
-from pipeline.expand.runs import Case, replicate_seed
-from pipeline.spec.load import Spec
+from pipeline.expand.rare_event import LimitState, RareResult, event_threshold, limit_value, threshold_event
+from pipeline.expand.cases import Case, replicate_seed
+from pipeline.spec.joint import openturns_distribution
+from pipeline.spec.study import Spec
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,7 @@ def replication(spec: Spec, case: Case, evaluate: Evaluate, j: int) -> Replicati
 
     limit = LimitState(batch)
     ot.RandomGenerator.SetSeed(case_seed(spec, case, j))
-    algo = ot.SubsetSampling(threshold_event(spec, limit, joint_distribution(spec)))
+    algo = ot.SubsetSampling(threshold_event(spec, limit, openturns_distribution(spec.dispersions, spec.correlations)))
     algo.setConditionalProbability(r.p0)
     algo.setBlockSize(chains)
     algo.setMaximumOuterSampling(blocks)

@@ -1,5 +1,6 @@
-"""``[worst_case]``: the box's vertices first when there are few enough (d <= 6), then
-``scipy.optimize.differential_evolution`` with one batch per generation. The
+"""``[worst_case]``: the search box's vertices (``pipeline/spec/box.py``) first when there are
+few enough (d <= 6), then ``scipy.optimize.differential_evolution`` with one batch per
+generation (``vectorized=True, updating="deferred"``: a generation is one call). The
 noise is held fixed (replicate 0's seed), so that the search explores the
 plant alone; a point that is no possible vehicle is an error row with its case,
 never the extreme, and a diverged run is the worst outcome whichever the goal."""
@@ -14,9 +15,10 @@ from scipy import optimize, stats
 
 from pipeline.expand.points import Evaluate, case_seed, point_run
 from pipeline.expand.run import Run
-from pipeline.expand.runs import Case, replicate_seed
-from pipeline.spec.designs import FIRST_GENERATION, vertex_count
-from pipeline.spec.load import Spec
+from pipeline.expand.cases import Case, replicate_seed
+from pipeline.spec.box import search_box, vertex_count
+from pipeline.spec.designs import FIRST_GENERATION
+from pipeline.spec.study import Spec
 
 
 @dataclass
@@ -30,21 +32,11 @@ class WorstResult:
     evaluated: list[tuple[Run, float]] = field(default_factory=list)
 
 
-def search_box(spec: Spec) -> list[tuple[float, float]]:
-    """The box a worst-case search spans: bounds of uniform and truncated dispersions, normal +- 3 sigma."""
-    out = []
-    for d in spec.dispersions:
-        a = dict(d.args)
-        lo, hi = (a["mean"] - 3 * a["std"], a["mean"] + 3 * a["std"]) if d.dist == "normal" else (a["low"], a["high"])
-        out += [(lo, hi)] * d.width
-    return out
-
-
 def worst(spec: Spec, case: Case, evaluate: Evaluate) -> WorstResult:
     """The box's vertices (when there are few enough: ``vertex_count``), then differential
     evolution for the rest of the budget; the worst run found."""
     w = spec.worst_case
-    bounds = search_box(spec)
+    bounds = search_box(spec.dispersions)
     d = len(bounds)
     seed = replicate_seed(spec.seed, 0)
     evaluated: list[tuple[Run, dict]] = []

@@ -1,4 +1,5 @@
-"""Interval estimates, all from scipy.stats: t intervals of means, exact binomial intervals."""
+"""Interval estimates: t intervals of means and exact binomial intervals (scipy.stats), order-statistic
+bounds and the success-run size (OpenTURNS' Wilks)."""
 
 from __future__ import annotations
 
@@ -89,8 +90,11 @@ def tolerance_bound(values: np.ndarray, coverage: float = 0.95, confidence: floa
 
 def zero_failure_runs(reliability: float, confidence: float) -> int:
     """Runs with no failure needed to claim ``reliability`` at ``confidence`` (success-run theorem:
-    Wilks' sample size for the largest of n values)."""
-    return int(quantile_confidence(reliability, confidence).computeUnilateralMinimumSampleSize(0, True))
+    Wilks' sample size for the largest of n values, OpenTURNS' ``Wilks.ComputeSampleSize`` with
+    margin index 0)."""
+    import openturns as ot
+
+    return int(ot.Wilks.ComputeSampleSize(reliability, confidence, 0))
 
 
 def spearman_interval(x: np.ndarray, y: np.ndarray, confidence: float = CONFIDENCE

@@ -1,144 +1,34 @@
-"""The tables that choose how a case's runs are drawn (STUDIES.md, "Beyond crude Monte Carlo").
+"""The tables that choose how a case's runs are drawn (STUDIES.md, "Beyond crude Monte Carlo"),
+read and checked: ``[study] sampler`` (random, lhs, sobol), ``[[correlation]]`` (a Gaussian
+copula between dispersed parameters), and at most one design table that decides how many runs
+each case gets: ``[stopping]`` (sequential), ``[sensitivity]`` (a Saltelli design),
+``[rare_event]`` or ``[worst_case]``. They change which runs exist, never how a run is flown.
 
-``[study] sampler`` (random, lhs, sobol), ``[[correlation]]`` (a Gaussian
-copula between dispersed parameters), and at most one design table that decides
-how many runs each case gets: ``[stopping]`` (sequential) or ``[sensitivity]``
-(a Saltelli design). They change which runs exist, never how a run is flown.
+Each parser returns its table's dataclass (``pipeline/spec/study.py``); the joint distribution
+it names is ``pipeline/spec/joint.py``'s, the box a search spans ``pipeline/spec/box.py``'s.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from pipeline.errors import SpecError
+from pipeline.spec.box import vertex_count
 from pipeline.spec.dispersions import Dispersion
+from pipeline.spec.joint import cholesky_factor, columns
+from pipeline.spec.keys import (CLAIM_KEYS, DESIGN_TABLES, IMPORTANCE_KEYS, RARE_EVENT_KEYS, RARE_EVENT_METHODS,
+                                SAMPLERS, SENSITIVITY_KEYS, SENSITIVITY_METHODS, STOPPING_KEYS, SUBSET_KEYS,
+                                WORST_CASE_KEYS, fraction, suggest, table_of, whole)
+from pipeline.spec.study import Correlation, RareEvent, Sensitivity, Stopping, WorstCase
 
-SAMPLERS = ("random", "lhs", "sobol")
-DESIGN_TABLES = ("stopping", "sensitivity", "rare_event", "worst_case")
-STOPPING_KEYS = ("batch", "max_replicates", "p_fail_halfwidth", "mean_halfwidth", "claim")
-CLAIM_KEYS = ("reliability", "confidence")
-SENSITIVITY_KEYS = ("method", "n")
-SENSITIVITY_METHODS = ("sobol",)
-SUBSET_KEYS = ("samples_per_level", "p0", "max_levels", "replications")
-IMPORTANCE_KEYS = ("samples", "search_budget")
-RARE_EVENT_KEYS = ("method", "failure", *SUBSET_KEYS, *IMPORTANCE_KEYS)
-RARE_EVENT_METHODS = ("subset", "importance")
-WORST_CASE_KEYS = ("maximize", "minimize", "budget")
 SMALLEST_FLOOR = 1e-150  # p0^max_levels may not go below it (OpenTURNS' smallest subset probability ~1.5e-154)
-MAX_VERTICES = 64  # a worst-case search flies the box's vertices first up to this many (d <= 6)
 FIRST_GENERATION = 5  # differential evolution's smallest population
 FAILURE = re.compile(r"^\s*([a-z_]+)\s*([<>])\s*([-+0-9.eE]+)\s*$")
-
-
-@dataclass(frozen=True)
-class Correlation:
-    """The correlation rho of the normal scores of two dispersed parameters (Gaussian copula)."""
-
-    a: str
-    b: str
-    rho: float
-
-
-@dataclass(frozen=True)
-class Stopping:
-    """Sequential stopping: add ``batch`` replicates to every open case until its targets hold."""
-
-    batch: int
-    max_replicates: int
-    p_fail_halfwidth: float | None
-    mean_halfwidth: tuple[tuple[str, float], ...]  # (metric, 95% t half-width of its mean)
-    claim: tuple[float, float] | None  # (reliability, confidence): close once shown or refuted
-
-
-@dataclass(frozen=True)
-class Sensitivity:
-    """Variance-based sensitivity over the dispersions: a Saltelli design of n (d + 2) runs per case."""
-
-    method: str
-    n: int
-
-
-@dataclass(frozen=True)
-class RareEvent:
-    """A small failure probability by subset simulation (samples_per_level, p0, max_levels, and
-    the independent replications whose spread gives the interval) or importance sampling
-    (samples, search_budget). Failure: any of the conditions (metric, above, threshold),
-    ``metric > threshold`` when above, or a run that did not end ok."""
-
-    method: str
-    conditions: tuple[tuple[str, bool, float], ...]
-    samples_per_level: int = 0
-    p0: float = 0.0
-    max_levels: int = 0
-    samples: int = 0
-    search_budget: int = 0
-    replications: int = 0
-
-    @property
-    def replication_runs(self) -> int:
-        """The most runs one subset simulation can take: every level."""
-        return self.samples_per_level * (self.max_levels + 1)
-
-    @property
-    def max_runs(self) -> int:
-        """The most runs a case can take: every level of every replication, or the search and
-        the samples."""
-        if self.method == "importance":
-            return self.search_budget + self.samples
-        return self.replications * self.replication_runs
-
-    def settings(self) -> dict[str, Any]:
-        """The method's keys and values, as a spec writes them."""
-        keys = IMPORTANCE_KEYS if self.method == "importance" else SUBSET_KEYS
-        return {k: getattr(self, k) for k in keys}
-
-    def describe(self) -> str:
-        """The failure event as the spec writes it."""
-        return " or ".join(f"{m} {'>' if above else '<'} {t:g}" for m, above, t in self.conditions)
-
-
-@dataclass(frozen=True)
-class WorstCase:
-    """The dispersions' box searched for the extreme of one metric, within ``budget`` runs per case."""
-
-    metric: str
-    maximize: bool
-    budget: int
-
-
-def whole(path: Path, key: str, v: Any, low: int = 1) -> int:
-    """A whole number >= low, or a SpecError naming the key."""
-    if isinstance(v, bool) or not isinstance(v, int) or v < low:
-        raise SpecError(path, key, f"must be a whole number >= {low}, got {v!r}")
-    return v
-
-
-def fraction(path: Path, key: str, v: Any, high: float = 1.0) -> float:
-    """A number in (0, high), or a SpecError naming the key."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < high:
-        raise SpecError(path, key, f"must be a number in (0, {high:g}), got {v!r}")
-    return float(v)
-
-
-def table_of(path: Path, doc: dict[str, Any], name: str, allowed: tuple[str, ...]) -> dict[str, Any] | None:
-    """The table ``name`` of the spec (None when absent), its keys checked."""
-    from pipeline.spec.load import suggest
-
-    t = doc.get(name)
-    if t is None:
-        return None
-    if not isinstance(t, dict):
-        raise SpecError(path, name, "must be a table")
-    for k in t:
-        if k not in allowed:
-            raise SpecError(path, f"{name}.{k}", "unknown key" + suggest(k, list(allowed)))
-    return t
 
 
 def parse_sampler(path: Path, study: dict[str, Any]) -> str:
@@ -185,35 +75,12 @@ def parse_correlations(path: Path, doc: dict[str, Any], dispersions: tuple[Dispe
         out.append(Correlation(params[0], params[1], float(rho)))
     if out:
         try:
-            np.linalg.cholesky(correlation_matrix(dispersions, tuple(out)))
+            cholesky_factor(dispersions, tuple(out))
         except np.linalg.LinAlgError:
             pairs = ", ".join(f"({c.a}, {c.b}) = {c.rho:g}" for c in out)
             raise SpecError(path, "correlation", f"the correlations {pairs} give a matrix that is not "
                                                  "positive definite; no joint distribution has them") from None
     return tuple(out)
-
-
-def columns(dispersions: tuple[Dispersion, ...]) -> list[tuple[str, int]]:
-    """(dispersion name, axis) of every column of a joint draw: per-axis vectors take three."""
-    return [(d.name, i) for d in dispersions for i in range(d.width)]
-
-
-def correlation_matrix(dispersions: tuple[Dispersion, ...], correlations: tuple[Correlation, ...]) -> np.ndarray:
-    """The normal scores' correlation over the draw's columns. Two scalars: rho. Two per-axis
-    vectors: rho between matching axes. A per-axis vector and a scalar: rho between each axis and
-    the scalar, and rho^2 between the axes (one common factor, as one physical cause would give)."""
-    cols = columns(dispersions)
-    width = {d.name: d.width for d in dispersions}
-    C = np.eye(len(cols))
-    for c in correlations:
-        vector = [n for n in (c.a, c.b) if width[n] == 3]
-        for i, (na, ia) in enumerate(cols):
-            for j, (nb, ib) in enumerate(cols):
-                if (na, nb) in ((c.a, c.b), (c.b, c.a)) and (len(vector) != 2 or ia == ib):
-                    C[i, j] = c.rho
-                elif len(vector) == 1 and na == nb == vector[0] and ia != ib:
-                    C[i, j] = c.rho ** 2
-    return C
 
 
 def parse_stopping(path: Path, doc: dict[str, Any], metrics: list[str]) -> Stopping | None:
@@ -232,8 +99,6 @@ def parse_stopping(path: Path, doc: dict[str, Any], metrics: list[str]) -> Stopp
         raise SpecError(path, "stopping.mean_halfwidth", "must be a table such as { mse_z = 0.001 }")
     mean_half = []
     for m, hw in means.items():
-        from pipeline.spec.load import suggest
-
         if m not in metrics:
             raise SpecError(path, f"stopping.mean_halfwidth.{m}", "unknown metric" + suggest(m, metrics))
         if isinstance(hw, bool) or not isinstance(hw, (int, float)) or not (math.isfinite(hw) and hw > 0):
@@ -278,8 +143,6 @@ def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispers
     estimate no smaller than p0^max_levels) and the independent replications (2 at least:
     their spread is the interval); for importance sampling, samples and the search_budget of
     the design points' search."""
-    from pipeline.spec.load import suggest
-
     t = table_of(path, doc, "rare_event", RARE_EVENT_KEYS)
     if t is None:
         return None
@@ -336,8 +199,6 @@ def parse_rare_event(path: Path, doc: dict[str, Any], dispersions: tuple[Dispers
 def parse_worst_case(path: Path, doc: dict[str, Any], dispersions: tuple[Dispersion, ...],
                      metrics: list[str]) -> WorstCase | None:
     """[worst_case]: maximize = "<metric>" or minimize = "<metric>", and a budget of runs per case."""
-    from pipeline.spec.load import suggest
-
     t = table_of(path, doc, "worst_case", WORST_CASE_KEYS)
     if t is None:
         return None
@@ -361,11 +222,6 @@ def parse_worst_case(path: Path, doc: dict[str, Any], dispersions: tuple[Dispers
     return WorstCase(metric, goals[0] == "maximize", budget)
 
 
-def vertex_count(d: int) -> int:
-    """The box vertices a worst-case search flies first: all 2^d when there are few enough, else none."""
-    return 2 ** d if 2 ** d <= MAX_VERTICES else 0
-
-
 def check_one_design(path: Path, doc: dict[str, Any], study: dict[str, Any]) -> None:
     """At most one design table, with no replicates given and the default sampler (a Latin hypercube
     or Sobol' design is balanced only whole, which a [stopping] case that closes early never is)."""
@@ -382,31 +238,3 @@ def check_one_design(path: Path, doc: dict[str, Any], study: dict[str, Any]) -> 
     if given and study.get("sampler", "random") != "random":
         raise SpecError(path, "study.sampler", f"is a second design beside [{given[0]}], which chooses "
                                                "the points itself")
-
-
-def box(dispersions: tuple[Dispersion, ...]) -> list[tuple[float, float]]:
-    """Each column's range: its distribution's 1e-12 and 1 - 1e-12 quantiles (bounds when truncated)."""
-    out = []
-    for d in dispersions:
-        lo, hi = (float(v) for v in d.ppf([1e-12, 1 - 1e-12]))
-        out += [(lo, hi)] * d.width
-    return out
-
-
-def check_box(path: Path, table: str, dispersions: tuple[Dispersion, ...], case_params: list[dict[str, Any]]) -> None:
-    """A design that cannot redraw (sensitivity, rare events, worst cases) needs a box of valid
-    vehicles only: every corner of the dispersions' box must be one (the validity rules are
-    bounds on sums of the parameters, so the corners decide)."""
-    import itertools
-
-    from pipeline.sim.params import ParamError, RunParams
-    from pipeline.spec.dispersions import as_parameters
-
-    ranges = box(dispersions)
-    for params in case_params:
-        for corner in itertools.product(*ranges):
-            try:
-                RunParams(**{**params, **as_parameters(np.array(corner), dispersions)})
-            except ParamError as err:
-                raise SpecError(path, "dispersions", f"reach an impossible vehicle at a corner of their box "
-                                f"({err}); [{table}] cannot redraw one: narrow them") from None

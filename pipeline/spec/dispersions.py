@@ -2,7 +2,7 @@
 
 Every draw maps a uniform through the distribution's inverse CDF; where the
 uniforms come from (each parameter's own stream of the replicate's seed, or a
-design) is ``pipeline/expand/design.py``'s business. The uniform and normal
+design) is ``pipeline/expand/draws.py``'s business. The uniform and normal
 inverse CDFs are scipy.stats's own formulas (an affine map, and
 ``scipy.special.ndtri``), bit for bit (tests/test_expand.py); a truncated
 normal takes ``scipy.stats.truncnorm``, imported only then: scipy.stats
@@ -21,6 +21,10 @@ from scipy import special
 
 if TYPE_CHECKING:
     from scipy import stats
+
+EDGE = 1e-12
+"""A draw's uniforms are kept in [EDGE, 1 - EDGE]: its values stay within those quantiles, where
+the spec loader checks that the vehicle is valid (a normal's reach, 7 sigma)."""
 
 DISTRIBUTIONS = {
     "uniform": ("low", "high"),

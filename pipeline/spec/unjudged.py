@@ -7,7 +7,8 @@ for that run: neither a pass nor a failure, counted apart (``n_not_judged``).
 
 from __future__ import annotations
 
-from pipeline.spec.load import MEASURED_FROM_S, Spec, flight_durations
+from pipeline.spec.checks import flight_durations
+from pipeline.spec.study import MEASURED_FROM_S, Spec
 
 
 def unjudged_notes(spec: Spec) -> list[str]:

@@ -14,7 +14,7 @@ from typing import Any
 import pyarrow as pa
 
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, RunParams
-from pipeline.store.row import AXES, METRIC_COLUMNS
+from pipeline.vocabulary import INERTIA_AXES, METRICS
 
 IDENTITY = [("run_id", pa.string()), ("case_id", pa.string()), ("replicate", pa.int64()),
             ("seed", pa.int64()), ("status", pa.string()), ("t_end_s", pa.float64()),
@@ -29,7 +29,7 @@ def parameter_columns() -> list[tuple[str, pa.DataType]]:
         if f.name == "seed":
             continue
         if f.name in VECTOR_FIELDS:
-            cols += [(f"{f.name}_{a}", pa.float64()) for a in AXES]
+            cols += [(f"{f.name}_{a}", pa.float64()) for a in INERTIA_AXES]
         elif isinstance(f.default, str) or f.name in MATRIX_FIELDS:
             cols.append((f.name, pa.string()))
         elif isinstance(f.default, int) and not isinstance(f.default, bool):
@@ -39,7 +39,7 @@ def parameter_columns() -> list[tuple[str, pa.DataType]]:
     return cols
 
 
-SCHEMA = pa.schema(IDENTITY + parameter_columns() + [(m, pa.float64()) for m in METRIC_COLUMNS]
+SCHEMA = pa.schema(IDENTITY + parameter_columns() + [(m, pa.float64()) for m in METRICS]
                    + [("wall_s", pa.float64())])
 
 

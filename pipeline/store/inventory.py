@@ -12,14 +12,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pipeline.store.row import METRIC_COLUMNS
+from pipeline.vocabulary import METRICS
 from pipeline.store.store import StoredRows
 
 if TYPE_CHECKING:
     import pandas as pd
 
 # what a summary or a design's decisions read of a row: its identity, outcome and every metric
-STATE_COLUMNS = ["run_id", "code_version", "case_id", "replicate", "status", "t_end_s", *METRIC_COLUMNS]
+STATE_COLUMNS = ["run_id", "code_version", "case_id", "replicate", "status", "t_end_s", *METRICS]
 
 
 @dataclass(frozen=True)

@@ -14,14 +14,10 @@ from typing import TYPE_CHECKING, Any
 from pipeline.expand.run import Run
 from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, RunParams
 from pipeline.version import CODE_VERSION
+from pipeline.vocabulary import INERTIA_AXES, METRICS
 
 if TYPE_CHECKING:
     from pipeline.sim.flight import RunResult
-
-AXES = ("xx", "yy", "zz")
-METRIC_COLUMNS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
-                  "final_err_m", "osc_tilt_deg")
-
 
 def parameter_values(params: RunParams | None) -> dict[str, Any]:
     """The parameter columns of a run (all null when it has no valid parameters)."""
@@ -33,7 +29,7 @@ def parameter_values(params: RunParams | None) -> dict[str, Any]:
         if f.name == "seed":
             continue
         if f.name in VECTOR_FIELDS:
-            out.update({f"{f.name}_{a}": v for a, v in zip(AXES, value)})
+            out.update({f"{f.name}_{a}": v for a, v in zip(INERTIA_AXES, value)})
         elif f.name in MATRIX_FIELDS:
             out[f.name] = None if value is None else json.dumps(value)
         else:
@@ -48,7 +44,7 @@ def refused_columns(case_params: RunParams, drawn: dict[str, Any]) -> dict[str, 
     for name, value in drawn.items():
         if name in VECTOR_FIELDS:
             values = value if isinstance(value, tuple) else (value,) * 3
-            out.update({f"{name}_{a}": v for a, v in zip(AXES, values)})
+            out.update({f"{name}_{a}": v for a, v in zip(INERTIA_AXES, values)})
         else:
             out[name] = value
     return out
@@ -64,8 +60,8 @@ def run_row(run: Run, result: RunResult | None, error: str, wall_s: float) -> di
     }
     if result is None:
         row.update(status="error", error=error, cause="", t_end_s=math.nan,
-                   **{m: math.nan for m in METRIC_COLUMNS})
+                   **{m: math.nan for m in METRICS})
     else:
         row.update(status=result.status, error=None, cause=result.cause,
-                   t_end_s=result.metrics["t_end_s"], **{m: result.metrics[m] for m in METRIC_COLUMNS})
+                   t_end_s=result.metrics["t_end_s"], **{m: result.metrics[m] for m in METRICS})
     return row

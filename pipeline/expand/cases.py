@@ -19,9 +19,10 @@ import numpy as np
 
 from pipeline.expand.run import Run
 from pipeline.sim.params import ParamError, RunParams
-from pipeline.expand.design import first_draws, later_draw
+from pipeline.expand.draws import first_draws, later_draw
 from pipeline.spec.dispersions import as_parameters
-from pipeline.spec.load import Spec, case_params
+from pipeline.spec.parameters import case_params
+from pipeline.spec.study import Spec
 from pipeline.store.row import refused_columns
 
 DRAW_TRIES = 100  # joint draws tried per replicate before a run is recorded as an error

@@ -10,8 +10,9 @@ Try 0 of replicate r takes its uniforms from the spec's design:
 Later tries (a draw that gives an impossible vehicle is redrawn) come from the
 replicate's own streams. A ``[[correlation]]`` maps the uniforms through a
 Gaussian copula (normal scores correlated by the Cholesky factor of their
-correlation matrix); each dispersion's inverse CDF then gives its values.
-Replicate r of every case takes the same draw: common random numbers.
+correlation matrix); each dispersion's inverse CDF then gives its values: both
+maps are the joint distribution's (``pipeline/spec/joint.py``). Replicate r of
+every case takes the same draw: common random numbers.
 """
 
 from __future__ import annotations
@@ -20,12 +21,10 @@ import warnings
 import zlib
 
 import numpy as np
-from scipy import special
 
-from pipeline.spec.designs import columns, correlation_matrix
-from pipeline.spec.load import Spec
+from pipeline.spec.joint import columns, copula, marginals
+from pipeline.spec.study import Spec
 
-EDGE = 1e-12  # uniforms are kept in [EDGE, 1 - EDGE]: the spec loader checked those quantiles
 DESIGN_KEY = zlib.crc32(b"design") + 2**32  # the design's seed stream, apart from every replicate's
 
 
@@ -63,23 +62,9 @@ def stream_uniforms(spec: Spec, seed: int, t: int) -> np.ndarray:
     return np.concatenate([d.uniforms(seed, t + 1)[t] for d in spec.dispersions])
 
 
-def copula(u: np.ndarray, spec: Spec) -> np.ndarray:
-    """Uniforms (rows x columns) made dependent by the Gaussian copula of ``spec.correlations``."""
-    if not spec.correlations:
-        return u
-    L = np.linalg.cholesky(correlation_matrix(spec.dispersions, spec.correlations))
-    return special.ndtr(special.ndtri(u) @ L.T)  # scipy.stats.norm's cdf and ppf
-
-
-def marginals(u: np.ndarray, spec: Spec) -> np.ndarray:
-    """Uniforms (rows x columns) to parameter values by each dispersion's inverse CDF."""
-    u = np.clip(u, EDGE, 1.0 - EDGE)
-    out = np.empty_like(u)
-    i = 0
-    for d in spec.dispersions:
-        out[:, i:i + d.width] = d.ppf(u[:, i:i + d.width])
-        i += d.width
-    return out
+def joint_values(u: np.ndarray, spec: Spec) -> np.ndarray:
+    """Uniforms (rows x columns) to the dispersions' values: the copula, then the marginals."""
+    return marginals(copula(u, spec.dispersions, spec.correlations), spec.dispersions)
 
 
 def first_draws(spec: Spec, seeds: list[int]) -> np.ndarray:
@@ -92,12 +77,12 @@ def first_draws(spec: Spec, seeds: list[int]) -> np.ndarray:
         u = qmc_points(spec)
     else:
         u = np.array([stream_uniforms(spec, seed, 0) for seed in seeds])
-    return marginals(copula(u, spec), spec)
+    return joint_values(u, spec)
 
 
 def later_draw(spec: Spec, seed: int, t: int) -> np.ndarray:
     """Try t >= 1 of one replicate's joint draw, from its own streams."""
-    return marginals(copula(stream_uniforms(spec, seed, t)[None, :], spec), spec)[0]
+    return joint_values(stream_uniforms(spec, seed, t)[None, :], spec)[0]
 
 
 def design_warnings(spec: Spec) -> list[str]:

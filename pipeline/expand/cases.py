@@ -23,7 +23,6 @@ from pipeline.expand.draws import first_draws, later_draw
 from pipeline.spec.dispersions import as_parameters
 from pipeline.spec.parameters import case_params
 from pipeline.spec.study import Spec
-from pipeline.store.row import refused_columns
 
 DRAW_TRIES = 100  # joint draws tried per replicate before a run is recorded as an error
 STEP_SECONDS = 2.2e-8  # one core's time per dynamics step of a run in a full batch (benchmarks/bench_sim.py)
@@ -101,7 +100,7 @@ def expand(spec: Spec, limits: dict[str, int] | None = None) -> Iterator[Run]:
                         else {"case": case.case_id, "seed": seeds[r], "problem": problem})
             yield Run(digest(identity, 16), case.case_id, case.values, r, params, problem,
                       keep_trace=r < spec.trace_replicates, random=case.random,
-                      columns=None if params else refused_columns(case.params, {d.name: None for d in spec.dispersions}))
+                      base=None if params else case.params, drawn=None if params else {d.name: None for d in spec.dispersions})
 
 
 def run_ids(spec: Spec) -> set[str]:

@@ -12,7 +12,6 @@ from pipeline.expand.cases import Case, digest
 from pipeline.sim.params import ParamError
 from pipeline.spec.dispersions import as_parameters
 from pipeline.spec.study import Spec
-from pipeline.store.row import refused_columns
 
 Evaluate = Callable[[list[Run]], list[dict]]  # runs -> their stored rows (status and metrics)
 
@@ -27,7 +26,7 @@ def point_run(spec: Spec, case: Case, x: np.ndarray, k: int, level: int, seed: i
         problem = f"impossible vehicle at the design's point: {err}"
         identity = {"case": case.case_id, "seed": seed, "x": [float(v) for v in x]}
         return Run(digest(identity, 16), case.case_id, case.values, k, None, problem, keep_trace=False,
-                   random=True, level=level, columns=refused_columns(case.params, drawn))
+                   random=True, level=level, base=case.params, drawn=drawn)
     return Run(digest(params.identity(), 16), case.case_id, case.values, k, params, "", keep_trace=False,
                random=True, level=level)
 

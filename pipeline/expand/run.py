@@ -22,13 +22,20 @@ class Run:
     keep_trace: bool
     random: bool  # False: its case has no dispersion and no noise, so it is run once
     level: int | None = None  # the step of an adaptive design (a subset level, a search generation)
-    columns: dict[str, Any] | None = None  # with params None: the parameter columns of its row (its case's,
-    # and the values drawn where known), so that a refused run is stored with its case
+    base: RunParams | None = None  # with params None: its case's parameters, and
+    drawn: dict[str, Any] | None = None  # the values drawn (None where unknown), so that a refused run
+    # is stored with its case (pipeline/store/row.py makes their columns)
 
     @property
     def snr_db(self) -> float:
         """The common SNR of sensors and thrusters, NaN when they differ."""
         p = self.params
-        sensor, thruster = ((p.sensor_snr_db, p.thruster_snr_db) if p is not None else
-                            ((self.columns or {}).get("sensor_snr_db"), (self.columns or {}).get("thruster_snr_db")))
+        if p is not None:
+            sensor, thruster = p.sensor_snr_db, p.thruster_snr_db
+        elif self.base is not None:
+            drawn = self.drawn or {}
+            sensor = drawn.get("sensor_snr_db", self.base.sensor_snr_db)
+            thruster = drawn.get("thruster_snr_db", self.base.thruster_snr_db)
+        else:
+            sensor = thruster = None
         return sensor if sensor is not None and sensor == thruster else math.nan

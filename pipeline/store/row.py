@@ -56,7 +56,8 @@ def run_row(run: Run, result: RunResult | None, error: str, wall_s: float) -> di
         "run_id": run.run_id, "case_id": run.case_id, "replicate": run.replicate,
         "seed": run.params.seed if run.params else None, "snr_db": run.snr_db, "random": run.random, "level": run.level,
         "code_version": CODE_VERSION, "wall_s": wall_s,
-        **(parameter_values(run.params) if run.params is not None else run.columns or {}),
+        **(parameter_values(run.params) if run.params is not None else
+           refused_columns(run.base, run.drawn or {}) if run.base is not None else {}),
     }
     if result is None:
         row.update(status="error", error=error, cause="", t_end_s=math.nan,

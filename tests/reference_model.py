@@ -43,6 +43,13 @@ def euler(R: np.ndarray) -> np.ndarray:
     return np.array([math.asin(R[2, 1]), math.atan2(-R[2, 0], R[2, 2]), math.atan2(-R[0, 1], R[1, 1])])
 
 
+def quaternion(eta: np.ndarray) -> np.ndarray:
+    """The unit quaternion (scalar first, w >= 0) of ZXY Euler angles, by scipy."""
+    x, y, z, w = Rotation.from_matrix(rotation(eta)).as_quat()
+    q = np.array([w, x, y, z])
+    return -q if w < 0 else q
+
+
 def wrap(a: float) -> float:
     """An angle brought into (-pi, pi]."""
     return float(np.angle(np.exp(1j * a)))

@@ -11,7 +11,7 @@ import reference_model as ref
 from pipeline.sim import RunParams, simulate
 from pipeline.sim.estimator import COV, EST, INPUT, SIZE, axis_states, filter_measurement, set_inputs
 from pipeline.sim.flight import prepare, timing
-from pipeline.sim.kernel import measurement_variances
+from pipeline.sim.sensors import measurement_variances
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 T = 0.1  # the attitude period

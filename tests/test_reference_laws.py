@@ -16,8 +16,10 @@ from pipeline.sim.codes import CONTROLLER_KINDS
 from pipeline.sim.controllers import Gains, attitude_loop, position_loop
 from pipeline.sim.dynamics import Body
 from pipeline.sim.engines import msl_engines
-from pipeline.sim.kernel import Limits, measure, realised_thrusts
-from pipeline.sim.rotations import euler_to_rotation, rotation_to_quaternion
+from pipeline.sim.layouts import Limits
+from pipeline.sim.rotations import euler_to_rotation
+from pipeline.sim.sensors import measure
+from pipeline.sim.thrusters import realised_thrusts
 
 KINDS = list(CONTROLLER_KINDS)
 MODEL = Body(2000.0, 1500.0, 1600.0, 2250.0, 3.711)
@@ -95,7 +97,7 @@ def test_the_weighted_law_never_averages_yaw_across_the_seam():
 
 
 def quaternion(eta) -> np.ndarray:
-    return rotation_to_quaternion(ref.rotation(np.array(eta)))
+    return ref.quaternion(np.array(eta))
 
 
 @settings(max_examples=200, deadline=None)

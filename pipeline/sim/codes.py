@@ -6,9 +6,12 @@ a store never has to load the simulator.
 
 from __future__ import annotations
 
+from pipeline.vocabulary import KERNEL_OUTPUTS
+
 CONTROLLER_KINDS = {"linear": 0, "geometric": 1, "weighted_geometric": 2}
-LINEAR, GEOMETRIC, WEIGHTED_GEOMETRIC = 0, 1, 2
+LINEAR, GEOMETRIC, WEIGHTED_GEOMETRIC = (CONTROLLER_KINDS[k] for k in ("linear", "geometric", "weighted_geometric"))
 TRAJECTORY_KINDS = {"circle": 0, "hover": 1}
+CIRCLE, HOVER = TRAJECTORY_KINDS["circle"], TRAJECTORY_KINDS["hover"]
 
 STATUS_OK, NOT_FINITE, TILTED, GROUNDED, LOST = 0, 1, 2, 3, 4
 DIVERGENCE_CAUSES = {
@@ -17,8 +20,7 @@ DIVERGENCE_CAUSES = {
     GROUNDED: "altitude below 0",
     LOST: "position error limit exceeded",
 }
-METRIC_NAMES = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
-                "final_err_m", "osc_tilt_deg", "status_code", "t_end_s")
+METRIC_NAMES = KERNEL_OUTPUTS  # a lane's output slots (pipeline/vocabulary.py names them once)
 OSCILLATION_WINDOW_S = 20.0  # osc_tilt_deg: the tilt's spread over the last seconds flown
 OSCILLATION_MIN_FLOWN_S = 40.0  # and none (NaN) below this much flight: no steady part (MODEL.md, Oscillation)
 TRACE_COLUMNS = ("t", "x", "y", "z", "x_d", "y_d", "z_d", "phi", "theta", "psi",

@@ -9,32 +9,13 @@ model (``Body``), never the true plant.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from pipeline.sim.codes import LINEAR, WEIGHTED_GEOMETRIC
-from pipeline.sim.dynamics import Body
+from pipeline.sim.layouts import Body, Gains
 from pipeline.sim.rotations import attitude_error, euler_to_rotation, rotation_to_euler, wrap_angle
-
-
-
-class Gains(NamedTuple):
-    """Controller gains (attitude gains normalised by inertia), the weighting w and integral action."""
-
-    kp_xy: float
-    kd_xy: float
-    kp_z: float
-    kd_z: float
-    kp_att: float
-    kd_att: float
-    kp_yaw: float
-    kd_yaw: float
-    weight: float
-    ki_xy: float
-    ki_z: float
-    i_limit: float  # |ki * integral| at most this (m/s^2)
 
 
 @njit(cache=True)

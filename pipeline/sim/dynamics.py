@@ -11,24 +11,14 @@ of the kernel compiles to SIMD code.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 from numba import njit
 
 from pipeline.sim.lanes import (FX, FY, FZ, GRAVITY, INV_JX, INV_JY, INV_JZ, INV_M, JX_JZ, JY_JX, JZ_JY, P,
                                 Q, QW, QX, QY, QZ, R, TX, TY, TZ, VX, VY, VZ, W, X, Y, Z)
+from pipeline.sim.layouts import Body  # noqa: F401  (the mass properties' tuple, read here by its users)
 
-STATE_SIZE = 13
-
-
-class Body(NamedTuple):
-    """Mass properties of a vehicle: the true plant or the controllers' nominal model."""
-
-    mass: float
-    jxx: float
-    jyy: float
-    jzz: float
-    gravity: float
+STATE_SIZE = R + 1  # the 13 states X ... R
 
 
 @njit(inline="always", error_model="numpy")

@@ -8,13 +8,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pipeline.sim.codes import CONTROLLER_KINDS, DIVERGENCE_CAUSES, METRIC_NAMES, STATUS_OK, TRACE_COLUMNS, TRAJECTORY_KINDS
-from pipeline.sim.controllers import Gains
-from pipeline.sim.dynamics import Body
-from pipeline.sim.engines import EngineSet, msl_engines
-from pipeline.sim.kernel import Batch, Timing, fly
+from pipeline.sim.codes import CONTROLLER_KINDS, DIVERGENCE_CAUSES, STATUS_OK, TRACE_COLUMNS, TRAJECTORY_KINDS
+from pipeline.sim.engines import N_ENGINES, EngineSet, msl_engines
+from pipeline.sim.kernel import fly
 from pipeline.sim.lanes import W
+from pipeline.sim.layouts import (ESTIMATOR_ON, ESTIMATOR_SIZE, MEASUREMENT_SIZE, N_SENSOR_GROUPS, PROCESS_ABSOLUTE,
+                                  PROCESS_GROUPS, PROCESS_ON, PROCESS_RELATIVE, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR,
+                                  STATUS_CODE, Batch, Body, Gains, Limits, Timing)
 from pipeline.sim.params import ParamError, RunParams
+from pipeline.vocabulary import KERNEL_OUTPUTS
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -56,11 +58,11 @@ def gains(p: RunParams) -> Gains:
 
 
 def noise_levels(p: RunParams) -> tuple[np.ndarray, np.ndarray]:
-    """Relative (10^(-SNR/20)) and absolute (-1 = unset) sigma of the five noise groups."""
+    """Relative (10^(-SNR/20)) and absolute (-1 = unset) sigma of the noise groups (``NOISE_GROUPS``)."""
     def rel(snr: float) -> float:
         return 0.0 if math.isinf(snr) else 10.0 ** (-snr / 20.0)
 
-    relative = np.array([rel(p.sensor_snr_db)] * 4 + [rel(p.thruster_snr_db)])
+    relative = np.array([rel(p.sensor_snr_db)] * N_SENSOR_GROUPS + [rel(p.thruster_snr_db)])
     absolute = np.array([-1.0 if s is None else float(s) for s in (
         p.position_sigma_m, p.velocity_sigma_m_s, p.angle_sigma_rad, p.rate_sigma_rad_s,
         p.thrust_sigma_n)])
@@ -87,23 +89,33 @@ def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
     n_updates = -(-t.n_steps // t.steps_per_attitude)
     rng = np.random.default_rng(p.seed)
     relative, absolute = noise_levels(p)
-    process = np.zeros(7)
+    process = np.zeros(PROCESS_SIZE)
     if p.noise_model == "process":  # the flown state is perturbed; the controllers measure it exactly
-        groups = [0, 1, 3]  # position, velocity, body rate
-        process[1:4], process[4:7] = relative[groups], absolute[groups]
-        process[0] = float(any(process[1:4] > 0) or any(process[4:7] > 0))
-        relative[:4], absolute[:4] = 0.0, -1.0
+        groups = list(PROCESS_GROUPS)  # position, velocity, body rate
+        levels, sigmas = slice(PROCESS_RELATIVE, PROCESS_ABSOLUTE), slice(PROCESS_ABSOLUTE, PROCESS_SIZE)
+        process[levels], process[sigmas] = relative[groups], absolute[groups]
+        process[PROCESS_ON] = float(any(process[levels] > 0) or any(process[sigmas] > 0))
+        relative[:N_SENSOR_GROUPS], absolute[:N_SENSOR_GROUPS] = 0.0, -1.0
     return dict(
         controller=CONTROLLER_KINDS[p.controller], trajectory=TRAJECTORY_KINDS[p.trajectory],
-        trajectory_params=np.array([p.radius_m, p.period_s, p.altitude_m], dtype=float),
+        trajectory_params=np.array([p.radius_m, p.period_s, p.altitude_m], dtype=float),  # TRAJECTORY_PARAMS
         plant=np.array(true_body(p)), model=np.array(nominal_body(p)), gains=np.array(gains(p)),
-        limits=np.array([p.thrust_min_n, p.thrust_max_n, math.cos(math.radians(p.tilt_limit_deg)),
-                         p.error_limit_m, p.isp_s * G0], dtype=float),
+        limits=np.array(Limits(thrust_min=p.thrust_min_n, thrust_max=p.thrust_max_n,
+                               cos_tilt_limit=math.cos(math.radians(p.tilt_limit_deg)),
+                               error_limit=p.error_limit_m, exhaust_velocity=p.isp_s * G0), dtype=float),
         pinv=engines.allocation_pinv(), directions=engines.directions, arms=engines.torque_arms,
         noise_relative=relative, noise_absolute=absolute,
-        sensor_z=rng.standard_normal((n_updates, 12)), thrust_z=rng.standard_normal((n_updates, 8)),
-        process=process, rng=rng,
-        estimator=np.array([float(p.estimator == "kalman"), p.kalman_accel_m_s2, p.kalman_ang_accel_rad_s2]))
+        sensor_z=rng.standard_normal((n_updates, MEASUREMENT_SIZE)),
+        thrust_z=rng.standard_normal((n_updates, N_ENGINES)),
+        process=process, rng=rng, estimator=estimator_row(p))
+
+
+def estimator_row(p: RunParams) -> np.ndarray:
+    """A run's row of ``Batch.estimator``: the Kalman filter on (1/0) and its process noise."""
+    row = np.zeros(ESTIMATOR_SIZE)
+    row[ESTIMATOR_ON] = float(p.estimator == "kalman")
+    row[Q_ACCEL], row[Q_ANGULAR] = p.kalman_accel_m_s2, p.kalman_ang_accel_rad_s2
+    return row
 
 
 def fly_prepared(t: Timing, lanes: list[dict[str, np.ndarray]]) -> list[RunResult]:
@@ -131,9 +143,9 @@ def simulate_batch(params: list[RunParams], trace_hz: float = 0.0) -> list[RunRe
 
 
 def result(metrics: np.ndarray, trace: np.ndarray | None) -> RunResult:
-    """A RunResult of one lane's metrics and trace rows."""
-    values = dict(zip(METRIC_NAMES, (float(v) for v in metrics)))
-    code = int(values.pop("status_code"))
+    """A RunResult of one lane's outputs (``KERNEL_OUTPUTS``) and trace rows."""
+    values = dict(zip(KERNEL_OUTPUTS, (float(v) for v in metrics)))
+    code = int(values.pop(KERNEL_OUTPUTS[STATUS_CODE]))
     if trace is not None:
         import pandas as pd  # only for a kept trace: a worker that keeps none starts faster
     return RunResult(

@@ -186,3 +186,17 @@ def test_the_noise_draws_come_in_the_documented_order():
     np.testing.assert_array_equal(lane["sensor_z"], rng.standard_normal((n, 12)))
     np.testing.assert_array_equal(lane["thrust_z"], rng.standard_normal((n, 8)))
     assert lane["rng"].bit_generator.state == rng.bit_generator.state  # where the process noise goes on
+
+
+def test_the_lane_loop_vectorises():
+    """The dynamics step over the lanes of a batch compiles to SIMD code (a batch then costs well
+    under W runs flown alone); an effect function inlined into it can silently stop that (numba's
+    max and min did, called from metrics.accumulate)."""
+    import re
+
+    from pipeline.sim import lanes as ln
+    from pipeline.sim.kernel import advance
+
+    A, N = np.zeros(ln.ROWS * ln.W), np.zeros(ln.NOISE * ln.W)
+    advance(A, N, 0, 1, ln.W, 2e-4)
+    assert re.search(r"<\d+ x double>", advance.inspect_llvm(advance.signatures[0]))

@@ -31,9 +31,12 @@ def accumulate(A: np.ndarray, l: int, flying: bool, counted: bool, ex: float, ey
     A[ln.SQ_X * W + l] += ex * ex if counted else 0.0
     A[ln.SQ_Y * W + l] += ey * ey if counted else 0.0
     A[ln.SQ_Z * W + l] += ez * ez if counted else 0.0
-    A[ln.MAX_ERROR2 * W + l] = max(A[ln.MAX_ERROR2 * W + l], e2) if counted else A[ln.MAX_ERROR2 * W + l]
-    A[ln.MIN_COS_TILT * W + l] = (min(A[ln.MIN_COS_TILT * W + l], cos_tilt) if counted
-                                  else A[ln.MIN_COS_TILT * W + l])
+    # max(m, e2) and min(m, cos_tilt) written as the selects numba makes of them (v if v > m else m,
+    # NaN keeping m): numba's max and min, called from a function inlined here, stop the lane loop
+    # from vectorising
+    largest, smallest = A[ln.MAX_ERROR2 * W + l], A[ln.MIN_COS_TILT * W + l]
+    A[ln.MAX_ERROR2 * W + l] = (e2 if e2 > largest else largest) if counted else largest
+    A[ln.MIN_COS_TILT * W + l] = (cos_tilt if cos_tilt < smallest else smallest) if counted else smallest
     A[ln.LAST_ERROR2 * W + l] = e2 if counted else A[ln.LAST_ERROR2 * W + l]
 
 

@@ -25,7 +25,7 @@ import control
 import numpy as np
 from scipy import signal
 
-from analysis.margins.loops import run_loops
+from analysis.margins.linearise import run_loops
 from analysis.margins.table import ENGINE_COLUMNS, PLANT_COLUMNS
 from analysis.store import load
 

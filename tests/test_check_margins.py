@@ -11,7 +11,7 @@ import pytest
 from analysis.margins.filtered import steady_gain
 from analysis.margins.flown import (EARLY_S, FLIGHT_S, FILTER_SCALE, GROUPS, POINTS, REFINE_ROUNDS, STEP_DB,
                                     WINDOW_S, Verdict, flown_edges, hover_flight, narrowed, next_grid, verdict)
-from analysis.margins.loops import run_loops
+from analysis.margins.linearise import run_loops
 from analysis.margins.table import margins_table
 from conftest import cli
 from pipeline.sim import RunParams

@@ -9,7 +9,8 @@ import pytest
 from analysis.margins.batched import many_margins
 from analysis.margins.compute import loop_margins
 from analysis.margins.hover import lateral_plant
-from analysis.margins.loops import double_integrator, lateral, run_loops
+from analysis.margins.linearise import run_loops
+from analysis.margins.loops import double_integrator, lateral
 from pipeline.cli import main
 from pipeline.sim import RunParams, simulate
 from pipeline.store.row import parameter_values

@@ -11,7 +11,7 @@ from scipy import signal
 from analysis.margins.compute import loop_margins
 from analysis.margins.filtered import attitude, lateral, steady_gain, vertical, white_acceleration
 from analysis.margins.hover import LateralPlant, lateral_plant
-from analysis.margins.loops import run_loops
+from analysis.margins.linearise import run_loops
 from pipeline.sim import RunParams
 from pipeline.sim.estimator import COV, EST, INPUT, SIZE, filter_measurement
 from pipeline.store.row import parameter_values

@@ -13,7 +13,8 @@ from scipy import signal
 
 from analysis.margins.compute import loop_margins
 from analysis.margins.hover import LateralPlant, cant_force, lateral_plant
-from analysis.margins.loops import double_integrator, lateral, run_loops
+from analysis.margins.linearise import run_loops
+from analysis.margins.loops import double_integrator, lateral
 from analysis.margins.table import margins_table
 from pipeline.sim import ParamError, RunParams, simulate
 from pipeline.store.row import parameter_values

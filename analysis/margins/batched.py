@@ -5,14 +5,14 @@ python-control (the engine of record), computed for a whole stack of loops per
 numpy call:
 
 - ``gm_db`` and ``gm_low_db``: the spectral-radius gain margins of
-  ``compute.gain_margin`` and ``compute.lower_gain_margin``, their scans and
-  bisections run on every loop in step;
+  ``gain.gain_margins``, which both paths share, their scans and bisections
+  run on every loop in step;
 - ``pm_deg``, ``wgc_rad_s``, ``gm_db_control``: python-control's polynomial
   method of ``stability_margins`` (the roots of num(z) num(1/z) - den(z)
   den(1/z), and of num(z) den(1/z) - num(1/z) den(z), on the unit circle;
   the same root filter and the same choice of the most critical crossing);
 - ``disk_margin``: ``disk_margins``' balanced disk margin, 1 / |S - 1/2|
-  with S = 1 / (1 + L), on the grid of ``grid.disk_grid``.
+  with S = 1 / (1 + L), searched as ``grid.disk_margin``.
 
 tests/test_margins.py holds every column to python-control's on every loop.
 """
@@ -23,8 +23,9 @@ import math
 
 import numpy as np
 
+from analysis.margins import grid
 from analysis.margins.compute import loop_margins
-from analysis.margins.grid import BISECTIONS, GAIN_CEILING, GAIN_FLOOR, SCAN_POINTS, disk_grid, refined
+from analysis.margins.gain import gain_db, gain_margins, lower_gain_db, spectral_radius, stacked
 from analysis.margins.loops import Loop
 
 
@@ -34,46 +35,6 @@ def stack(loops: list[Loop]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     B = np.array([l.B for l in loops])
     K = np.array([l.K for l in loops])
     return A, B @ K, K, np.array([l.T for l in loops])
-
-
-def spectral_radius(M: np.ndarray) -> np.ndarray:
-    """The largest eigenvalue magnitude of each matrix of a stack."""
-    return np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
-
-
-def edges(A: np.ndarray, BK: np.ndarray, stable: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """``compute.edge`` of every loop of a stack, scanning from 1 to its own ``end``: the factor
-    at which stability first differs from that at 1, NaN where it never does."""
-    rows = np.arange(len(A))
-
-    def stable_at(g: np.ndarray) -> np.ndarray:
-        return spectral_radius(A - g[:, None, None] * BK) < 1.0
-
-    grid = np.geomspace(np.ones(len(A)), end, SCAN_POINTS, axis=1)
-    flips = np.stack([stable_at(g) != stable for g in grid[:, 1:].T], axis=1)
-    first = np.argmax(flips, axis=1) + 1
-    lo, hi = grid[rows, first - 1], grid[rows, first]  # same side as g = 1, other side
-    for _ in range(BISECTIONS):
-        mid = np.sqrt(lo * hi)
-        same = stable_at(mid) == stable
-        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-    return np.where(flips.any(axis=1), np.sqrt(lo * hi), math.nan)
-
-
-def gain_margins(A: np.ndarray, BK: np.ndarray, T: np.ndarray, stable: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(factor, phase-crossover rad/s) of ``compute.gain_margin`` and the factor of
-    ``compute.lower_gain_margin`` for every loop of a stack."""
-    rows = np.arange(len(A))
-    g = edges(A, BK, stable, np.where(stable, GAIN_CEILING, 1.0 / GAIN_CEILING))
-    found = np.isfinite(g)
-    eig = np.linalg.eigvals(A - np.where(found, g, 1.0)[:, None, None] * BK)
-    crossing = eig[rows, np.argmin(np.abs(np.abs(eig) - 1.0), axis=1)]
-    low = np.full(len(A), math.nan)
-    if stable.any():
-        low[stable] = edges(A[stable], BK[stable], stable[stable], np.full(int(stable.sum()), GAIN_FLOOR))
-    return (np.where(found, g, np.where(stable, math.inf, 0.0)),
-            np.where(found, np.abs(np.angle(crossing)) / T, math.nan), low)
 
 
 def characteristic(M: np.ndarray) -> np.ndarray:
@@ -152,17 +113,14 @@ def crossings(num: np.ndarray, den: np.ndarray, T: np.ndarray) -> dict[str, np.n
 
 
 def disk_margin(num: np.ndarray, den: np.ndarray, T: float, crossovers: tuple[float, float]) -> float:
-    """The balanced disk margin min 1 / |S - 1/2| of one loop on ``disk_grid``, refined as
-    ``compute.disk_margin``."""
+    """The balanced disk margin min 1 / |S - 1/2| of one loop from its polynomials, searched as
+    ``grid.disk_margin``."""
     def alpha(w: np.ndarray) -> np.ndarray:
         z = np.exp(1j * w * T)
         L = np.polyval(num, z) / np.polyval(den, z)
         return 1.0 / np.abs(1.0 / (1.0 + L) - 0.5)
 
-    grid = disk_grid(T, crossovers)
-    alphas = alpha(grid)
-    k = int(np.argmin(alphas))
-    return float(min(alphas[k], alpha(refined(grid, k)).min()))
+    return grid.disk_margin(alpha, T, crossovers)
 
 
 def stack_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
@@ -170,7 +128,7 @@ def stack_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
     A, BK, _, T = stack(loops)
     closed = A - BK
     stable = spectral_radius(closed) < 1.0
-    factor, wpc, low = gain_margins(A, BK, T, stable)
+    factor, wpc, low = gain_margins(stacked(A, BK), T, stable)
     den = characteristic(A)
     num = characteristic(closed) - den  # det(zI - A + BK) = det(zI - A) (1 + L(z)), SISO
     lib = crossings(num, den, T)
@@ -180,8 +138,8 @@ def stack_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
         wgc = float(lib["wgc"][i]) if np.isfinite(lib["wgc"][i]) and lib["wgc"][i] > 0 else math.nan
         ok = bool(stable[i])
         out.append({
-            "gm_db": 20.0 * math.log10(factor[i]) if factor[i] > 0 else -math.inf,
-            "gm_low_db": 20.0 * math.log10(low[i]) if low[i] > 0 else math.nan,
+            "gm_db": gain_db(factor[i]),
+            "gm_low_db": lower_gain_db(low[i]),
             "gm_db_control": 20.0 * math.log10(lib["gm"][i]) if np.isfinite(lib["gm"][i]) and lib["gm"][i] > 0
             else math.inf,
             "pm_deg": pm, "wgc_rad_s": wgc, "wpc_rad_s": float(wpc[i]),

@@ -1,15 +1,11 @@
-"""Stability margins of one sampled-data loop, with python-control and a spectral-radius check.
+"""Stability margins of one sampled-data loop with python-control, the engine of record.
 
-python-control's ``stability_margins`` misses the gain margin of these loops
-(a double pole at z = 1 and the phase crossing at the Nyquist frequency,
-z = -1): it returns ~1e-10 or inf. The gain margin reported here is therefore
-found by bisection on a gain factor g applied to the loop, as the g at which
-the closed loop's spectral radius reaches 1; the library's value is kept
-beside it (``gm_db_control``). A loop stable only within a band of gains (integral
-action) has a lower gain margin too, the factor below 1 where it loses stability
-(``gm_low_db``), found the same way. Phase margin and gain crossover come from the
-library. The disk margin is computed only for a stable closed loop, on a
-frequency grid that reaches pi/T.
+Phase margin and gain crossover come from python-control's ``stability_margins``
+and the disk margin from its ``disk_margins``. The library misses the gain margin
+of these loops (``gain.py``), so the gain margins reported are the spectral-radius
+ones of ``gain.gain_margins`` on a stack of one loop; the library's value is kept
+beside them (``gm_db_control``). The disk margin is computed only for a stable
+closed loop, on a frequency grid that reaches pi/T (``grid.disk_margin``).
 """
 
 from __future__ import annotations
@@ -21,69 +17,13 @@ import control
 import numpy as np
 from scipy import signal
 
-from analysis.margins.grid import BISECTIONS, GAIN_CEILING, GAIN_FLOOR, SCAN_POINTS, disk_grid, refined
+from analysis.margins import gain, grid
 from analysis.margins.loops import Loop
 
 
-def spectral_radius(A: np.ndarray) -> float:
-    """The largest eigenvalue magnitude: the closed loop is stable when it is below 1."""
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
-
-
-def stable_at(loop: Loop, gain: float) -> bool:
-    """Is the closed loop stable with the loop gain scaled by ``gain``?"""
-    return spectral_radius(loop.closed(gain)) < 1.0
-
-
-def edge(loop: Loop, end: float) -> float | None:
-    """The factor between 1 and ``end`` (geometric scan, then bisection) at which the closed
-    loop's stability first differs from its stability at 1; None if it never does."""
-    stable = stable_at(loop, 1.0)
-    grid = np.geomspace(1.0, end, SCAN_POINTS)
-    flip = next((i for i in range(1, len(grid)) if stable_at(loop, grid[i]) != stable), None)
-    if flip is None:
-        return None
-    lo, hi = grid[flip - 1], grid[flip]  # same side as g = 1, other side
-    for _ in range(BISECTIONS):
-        mid = math.sqrt(lo * hi)
-        if stable_at(loop, mid) == stable:
-            lo = mid
-        else:
-            hi = mid
-    return math.sqrt(lo * hi)
-
-
-def gain_margin(loop: Loop) -> tuple[float, float]:
-    """(factor, phase-crossover rad/s) at which the closed loop's spectral radius crosses 1.
-
-    A stable loop gives the factor > 1 that destabilises it (inf if none up to
-    GAIN_CEILING); an unstable loop gives the factor < 1 that would stabilise it
-    (0 if none), so its gain margin in dB is negative.
-    """
-    stable = stable_at(loop, 1.0)
-    g = edge(loop, GAIN_CEILING if stable else 1.0 / GAIN_CEILING)
-    if g is None:
-        return (math.inf if stable else 0.0), math.nan
-    eig = np.linalg.eigvals(loop.closed(g))
-    crossing = eig[np.argmin(np.abs(np.abs(eig) - 1.0))]
-    return g, abs(float(np.angle(crossing))) / loop.T
-
-
-def lower_gain_margin(loop: Loop) -> float:
-    """The factor < 1 at which a stable loop loses stability (integral action makes a loop stable
-    only within a band of gains), searched down to GAIN_FLOOR; NaN if none, or if unstable."""
-    if not stable_at(loop, 1.0):
-        return math.nan
-    g = edge(loop, GAIN_FLOOR)
-    return math.nan if g is None else g
-
-
 def disk_margin(L: control.StateSpace, T: float, crossovers: tuple[float, ...]) -> float:
-    """python-control's balanced disk margin on ``disk_grid``, refined about its worst frequency."""
-    grid = disk_grid(T, crossovers)
-    alphas = control.disk_margins(L, grid, returnall=True)[0]
-    k = int(np.argmin(alphas))
-    return float(min(alphas[k], control.disk_margins(L, refined(grid, k))[0]))
+    """python-control's balanced disk margin on ``grid.disk_grid``, refined about its worst frequency."""
+    return grid.disk_margin(lambda w: control.disk_margins(L, w, returnall=True)[0], T, crossovers)
 
 
 FRD_POINTS = 1000  # log-spaced up to the Nyquist frequency: crossovers to within 0.01 deg (tests)
@@ -113,19 +53,20 @@ def frequency_response(loop: Loop) -> control.FrequencyResponseData:
 def loop_margins(loop: Loop) -> dict[str, float | bool]:
     """gm_db, gm_low_db, pm_deg, crossovers, delay and disk margins and stability of one loop."""
     L = control.ss(loop.A, loop.B, loop.K, 0, dt=loop.T)
-    stable = spectral_radius(loop.closed()) < 1.0
+    stable = loop.stable()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the library warns on the very cases it gets wrong
         gm_lib, pm, _, _, wgc, _ = control.stability_margins(library_form(loop))
-    factor, wpc = gain_margin(loop)
-    low = lower_gain_margin(loop)
+    factors, wpcs, lows = gain.gain_margins(lambda g, rows: np.array([loop.closed(f) for f in g]),
+                                            np.array([loop.T]), np.array([stable]))
+    factor, wpc, low = float(factors[0]), float(wpcs[0]), float(lows[0])
     pm = float(pm) if np.isfinite(pm) else math.nan
     wgc = float(wgc) if np.isfinite(wgc) and wgc > 0 else math.nan
     delay = math.radians(pm) / wgc if stable and pm > 0 and np.isfinite(wgc) else math.nan
     disk = disk_margin(L, loop.T, (wgc, wpc)) if stable else math.nan
     return {
-        "gm_db": 20.0 * math.log10(factor) if factor > 0 else -math.inf,
-        "gm_low_db": 20.0 * math.log10(low) if low > 0 else math.nan,
+        "gm_db": gain.gain_db(factor),
+        "gm_low_db": gain.lower_gain_db(low),
         "gm_db_control": 20.0 * math.log10(gm_lib) if np.isfinite(gm_lib) and gm_lib > 0 else math.inf,
         "pm_deg": pm,
         "wgc_rad_s": wgc,

@@ -7,7 +7,7 @@ run's noise levels on the nominal trajectory's signals, and its inputs the
 commanded accelerations (the held command itself for the vertical loop, u1 / m_nom
 times the estimated tilt for the lateral ones). Broken at the plant input as the raw
 loops are (``loops.py``); with exact sensors the gain is the identity and each
-loop is the raw loop.
+loop is the raw loop. ``linearise.run_loops`` picks these or the raw ones.
 """
 
 from __future__ import annotations

@@ -38,9 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.margins.compute import stable_at
 from analysis.margins.filtered import nominal_variances
-from analysis.margins.loops import run_loops
+from analysis.margins.linearise import run_loops
 from pipeline.sim.params import RunParams
 from pipeline.store.row import parameter_values
 
@@ -108,7 +107,7 @@ def model_edge(p: RunParams, group: GainGroup) -> float:
     least gm_db of the group's loops; the attitude gains also move the lateral loops, which then
     go first by a few hundredths of a dB. -inf when unstable at 0 dB, inf when stable to TOP_DB."""
     def stable(db: float) -> bool:
-        return all(stable_at(loop, 1.0) for loop in run_loops(parameter_values(scaled(p, group, db))).values())
+        return all(loop.stable() for loop in run_loops(parameter_values(scaled(p, group, db))).values())
 
     grid = STEP_DB * np.arange(POINTS * SCAN_ROUNDS)  # the flights' scan
     first = next((i for i, db in enumerate(grid) if not stable(db)), None)

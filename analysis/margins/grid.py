@@ -1,8 +1,10 @@
-"""The choices both margin paths share: the gain-margin scan's range and steps, and the disk-margin grid."""
+"""The choices both margin paths share: the gain-margin scan's range and steps, and the disk-margin grid
+and its search."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -35,3 +37,12 @@ def refined(grid: np.ndarray, k: int) -> np.ndarray:
     out = lo * (hi / lo) ** STEPS
     out[0], out[-1] = lo, hi  # exact ends: never past pi/T
     return out
+
+
+def disk_margin(alpha: Callable[[np.ndarray], np.ndarray], T: float, crossovers: tuple[float, ...]) -> float:
+    """The balanced disk margin: the least of ``alpha`` (1 / |S - 1/2| at each frequency, rad/s) on
+    ``disk_grid``, refined about its worst frequency."""
+    grid = disk_grid(T, crossovers)
+    alphas = alpha(grid)
+    k = int(np.argmin(alphas))
+    return float(min(alphas[k], alpha(refined(grid, k)).min()))

@@ -14,8 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.signal import cont2discrete
 
+from analysis.margins.gain import spectral_radius
 from analysis.margins.hover import LateralPlant, lateral_plant
 
 LOOPS = ("roll", "pitch", "yaw", "z", "x", "y")
@@ -37,14 +38,9 @@ class Loop:
         """The closed-loop matrix with the loop gain scaled by ``gain``."""
         return self.A - gain * self.B @ self.K
 
-
-def zoh(Ac: np.ndarray, Bc: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation (Van Loan's block exponential)."""
-    n, m = Bc.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = Ac, Bc
-    E = expm(M * T)
-    return E[:n, :n], E[:n, n:]
+    def stable(self) -> bool:
+        """Is the closed loop stable (its spectral radius below 1)?"""
+        return bool(spectral_radius(self.closed()[None])[0] < 1.0)
 
 
 def with_integral(A: np.ndarray, B: np.ndarray, K: np.ndarray, ki: float, T: float, scale: float = 1.0,
@@ -76,7 +72,8 @@ def sampled_lateral(plant: LateralPlant, T: float) -> tuple[np.ndarray, np.ndarr
     Ac = np.zeros((4, 4))
     Ac[0, 1], Ac[1, 2], Ac[2, 3] = 1.0, plant.gravity, 1.0
     Bc = np.array([[0.0], [plant.cant], [0.0], [plant.attitude_gain]])
-    return zoh(Ac, Bc, T)
+    Ad, Bd, *_ = cont2discrete((Ac, Bc, np.zeros((1, 4)), np.zeros((1, 1))), T, method="zoh")
+    return Ad, Bd
 
 
 def lateral(plant: LateralPlant, kp_att: float, kd_att: float, kp_xy: float, kd_xy: float, T_inner: float,
@@ -102,13 +99,9 @@ def lateral(plant: LateralPlant, kp_att: float, kd_att: float, kp_xy: float, kd_
     return Loop(A2, B2, K_outer, T_outer)
 
 
-def run_loops(p: dict[str, float]) -> dict[str, Loop]:
-    """The six loops of one run from its stored columns (nominal values, scales, gains, rates);
-    with the Kalman filter on, those of ``filtered.py``."""
-    if p.get("estimator", "none") == "kalman":
-        from analysis.margins.filtered import filtered_loops  # it builds on this module
-
-        return filtered_loops(p)
+def raw_loops(p: dict[str, float]) -> dict[str, Loop]:
+    """The six loops of a run that flies without the Kalman filter, from its stored columns
+    (nominal values, scales, gains, rates)."""
     j_ratio = [1.0 / p["inertia_scale_xx"], 1.0 / p["inertia_scale_yy"], 1.0 / p["inertia_scale_zz"]]
     m_ratio = 1.0 / p["mass_scale"]
     T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]

@@ -9,7 +9,7 @@ from joblib import Parallel, delayed, parallel_config
 from threadpoolctl import threadpool_limits
 
 from analysis.margins.batched import many_margins
-from analysis.margins.loops import run_loops
+from analysis.margins.linearise import run_loops
 
 # The run columns the linearised loops depend on: the controller by its law only (the geometric
 # laws linearise alike), the nominal vehicle and the engines for the canted engines' lateral force

@@ -10,7 +10,7 @@ import pandas as pd
 
 from analysis.margins.compute import loop_margins
 from analysis.margins.flown import EXCITATION_N, FLIGHT_S, GROUPS, Edge, flown_edges, model_edge
-from analysis.margins.loops import run_loops
+from analysis.margins.linearise import run_loops
 from pipeline.commands import Print
 from pipeline.commands.check_step import sample_runs
 from pipeline.errors import SpecError

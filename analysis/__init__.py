@@ -5,13 +5,12 @@ tables are functions over DataFrames (``analysis.summary``, ``analysis.paired``,
 ``analysis.margins_table``); ``analysis.analyze(store)`` computes them all;
 ``analysis.compare(base, cand)`` and ``analysis.verification(store)`` give the
 tables of `pipeline compare` and `pipeline verify`.
-They are imported when first asked for, so that the pipeline can use
-``analysis.stats`` alone.
+They are imported when first asked for: ``import analysis`` loads none of them.
 """
 
 from importlib import import_module
 
-API = {"analyze": "analysis.tables", "load": "analysis.store", "margins_table": "analysis.margins.table",
+API = {"analyze": "analysis.tables", "load": "analysis.stored", "margins_table": "analysis.margins.table",
        "paired": "analysis.stats.paired", "summary": "analysis.stats.summary", "compare": "analysis.comparison",
        "verification": "analysis.verification"}
 __all__ = list(API)

@@ -22,7 +22,7 @@ import pandas as pd
 from analysis.stats.differences import (mcnemar_exact, mean_change_from, newcombe_paired, newcombe_unpaired,
                                         paired_mean_change, proportion_change_from, welch_mean_change)
 from analysis.stats.summary import METRICS, fails_requirements, in_sweep_order, is_random
-from analysis.store import case_columns, load, study
+from analysis.stored import case_columns, load, study
 from pipeline.errors import SpecError
 from pipeline.spec.load import Spec, load_spec
 

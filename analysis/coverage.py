@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 from joblib import Parallel, delayed
 
-from analysis.store import load
+from analysis.stored import load
 from analysis.tables import adaptive_tables
 from pipeline.commands.run import run_study
 from pipeline.spec.load import load_spec

@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis.store import traces  # noqa: E402
+from analysis.stored import traces  # noqa: E402
 from analysis.tables import Analysis  # noqa: E402
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.store import case_columns, dispersed_columns, load, study
+from analysis.stored import case_columns, dispersed_columns, load, study
 from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
-from analysis.stats.drivers import drivers
-from analysis.stats.failure_drivers import COLUMNS as DRIVER_COLUMNS, by_quintile, failure_drivers
+from analysis.stats.rank_correlations import drivers
+from analysis.stats.failed_vs_passed import COLUMNS as DRIVER_COLUMNS, by_quintile, failure_drivers
 from analysis.stats.options import option_effects, paper_cases, snr_limits
 from analysis.stats.sensitivity import sobol_indices
 from analysis.stats.paired import paired

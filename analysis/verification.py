@@ -26,7 +26,7 @@ from analysis.stats.summary import in_sweep_order, is_random
 from pipeline.inference.requirements import fails_requirements
 from analysis.stats.verdicts import (REFUTED, UNDECIDED, VERIFIED, Verdict, margin_verdict, metric_verdict,
                                      rare_event_verdict, reliability_verdict, search_verdict, sequential_verdict)
-from analysis.store import case_columns, load, study
+from analysis.stored import case_columns, load, study
 from pipeline.expand import adaptive, stopping
 from pipeline.errors import SpecError
 from pipeline.expand.runs import case_label, cases

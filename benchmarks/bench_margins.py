@@ -27,7 +27,7 @@ from scipy import signal
 
 from analysis.margins.linearise import run_loops
 from analysis.margins.table import ENGINE_COLUMNS, PLANT_COLUMNS
-from analysis.store import load
+from analysis.stored import load
 
 SPEC = """
 [study]

@@ -3,7 +3,7 @@
 import pandas as pd
 
 import analysis
-from analysis.store import load
+from analysis.stored import load
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from analysis.stats.failure_drivers import by_quintile, failure_drivers, holm
+from analysis.stats.failed_vs_passed import by_quintile, failure_drivers, holm
 from pipeline.inference.intervals import success_lower_bound, tolerance_bound
 from analysis.stats.sensitivity import sobol_indices
 from conftest import assert_refused, assert_resumes_to, sorted_rows

@@ -13,7 +13,7 @@ import pytest
 from scipy import stats
 
 from pipeline.commands.run import run_study
-from analysis.store import load
+from analysis.stored import load
 from pipeline.expand.stopping import case_states, design_figures
 from pipeline.sim import RunParams, simulate
 from pipeline.spec import load_spec

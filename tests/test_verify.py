@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from analysis.store import load
+from analysis.stored import load
 from analysis.stats.verdicts import metric_verdict, quantile_lower_bound, reliability_verdict, search_verdict
 from analysis.verification import verification
 from conftest import assert_refused

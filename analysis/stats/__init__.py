@@ -1,1 +1,2 @@
-"""Statistics of a result store: intervals, per-case summaries, paired comparisons, drivers."""
+"""Statistics of a result store: per-case summaries, paired comparisons, drivers, verdicts (the intervals they
+rest on are pipeline/inference)."""

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from analysis.store import load
+from analysis.stored import load
 from analysis.tables import Analysis, analyze
 from pipeline.commands import Print
 from pipeline.commands.status import open_store

@@ -1,4 +1,4 @@
-"""Failure drivers: does a dispersed parameter differ between the runs that failed and those that passed?
+"""What separates failed runs from passed ones (failure_drivers.csv): does a dispersed parameter differ between them?
 
 Per case and dispersed parameter, a two-sample Kolmogorov-Smirnov test
 (``scipy.stats.ks_2samp``) between the parameter's values in failed and in

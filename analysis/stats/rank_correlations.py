@@ -1,4 +1,4 @@
-"""Driving parameters: Spearman rank correlation of each varied parameter with each metric."""
+"""What drives each metric (drivers.csv): Spearman rank correlation of each varied parameter with each metric."""
 
 from __future__ import annotations
 

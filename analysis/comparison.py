@@ -21,10 +21,12 @@ import pandas as pd
 
 from analysis.stats.differences import (mcnemar_exact, mean_change_from, newcombe_paired, newcombe_unpaired,
                                         paired_mean_change, proportion_change_from, welch_mean_change)
-from analysis.stats.summary import METRICS, fails_requirements, in_sweep_order, is_random
+from analysis.stats.summary import in_sweep_order, is_random
 from analysis.stored import case_columns, load, study
 from pipeline.errors import SpecError
+from pipeline.inference.requirements import fails_requirements
 from pipeline.spec.load import Spec, load_spec
+from pipeline.vocabulary import METRICS
 
 COLUMNS = ["metric", "base_mean", "cand_mean", "diff", "diff_lo", "diff_hi", "paired", "n_pairs", "p_fail_base",
            "p_fail_cand", "p_fail_diff_lo", "p_fail_diff_hi"]  # STUDIES.md's, after the case columns

@@ -20,6 +20,7 @@ import pandas as pd  # noqa: E402
 
 from analysis.stored import traces  # noqa: E402
 from analysis.tables import Analysis  # noqa: E402
+from pipeline.vocabulary import MSE_METRICS  # noqa: E402
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 COLORS = {"linear": "tab:blue", "geometric": "tab:orange", "weighted_geometric": "tab:green"}
@@ -200,7 +201,7 @@ def sensitivity_bars(a: Analysis, folder: Path) -> Path | None:
     t = a.sensitivity
     if t.empty:
         return None
-    metrics = [m for m in ("mse_x", "mse_y", "mse_z", "max_tilt_deg") if m in set(t["metric"])]
+    metrics = [m for m in MSE_METRICS + ("max_tilt_deg",) if m in set(t["metric"])]  # a chosen subset
     fig, axes = plt.subplots(1, len(metrics), figsize=(3.6 * len(metrics), 3.8), sharey=True, squeeze=False)
     first = t.drop_duplicates(a.case_cols).iloc[0] if a.case_cols else None
     for ax, m in zip(axes[0], metrics):

@@ -9,6 +9,13 @@ import pandas as pd
 
 from analysis.tables import Analysis
 from pipeline.store.store import atomic_write_bytes
+from pipeline.vocabulary import POSITION_AXES
+
+
+SUMMARY_METRICS = ("mse_x", "mse_z", "max_tilt_deg")
+"""The metrics the report's outcome table shows (summary.csv has them all): a chosen subset."""
+OPTION_METRICS = ("mse_x", "mse_z", "fuel_kg", "max_tilt_deg")
+"""The metrics the report's options section shows (options.csv has BOUGHT): a chosen subset."""
 
 
 def fmt(v: object) -> str:
@@ -42,7 +49,7 @@ def summary_section(a: Analysis) -> list[str]:
     s = a.summary
     t = s[a.case_cols or ["case_id"]].copy()
     t["random"], t["n"], t["ok"], t["diverged"] = s["random"], s["n"], s["n_ok"], s["n_diverged"]
-    for m in ("mse_x", "mse_z", "max_tilt_deg"):
+    for m in SUMMARY_METRICS:
         t[f"{m} mean [95% t CI]"] = with_interval(s, f"{m}_mean", f"{m}_mean_lo", f"{m}_mean_hi", m)
     t["mse_z 95/95 upper bound"] = s["mse_z_tol_95_95"].map(fmt)
     t["P(fail) [95% exact]"] = with_interval(s, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
@@ -168,7 +175,7 @@ def table1_section(a: Analysis) -> list[str]:
         return []
     t1 = a.table1
     t = t1[["controller", "noise", *(c for c in ("noise_model", "duration_s") if c in t1), "n"]].copy()
-    for axis in "xyz":
+    for axis in POSITION_AXES:
         m = f"mse_{axis}"
         t[f"MSE {axis} [95% CI]"] = with_interval(t1, m, f"{m}_lo", f"{m}_hi", m)
         t[f"paper {axis}"] = t1[f"paper_{m}"]
@@ -266,7 +273,7 @@ def options_section(a: Analysis) -> list[str]:
              "option lowers it), and P(fail) with and without the option (exact 95%).", ""]
     for (option, on, off), g in o.groupby(["option", "on", "off"], sort=False):
         t = g[[c for c in a.case_cols if c in g and c != option]].copy()
-        for m in ("mse_x", "mse_z", "fuel_kg", "max_tilt_deg"):
+        for m in OPTION_METRICS:
             t[f"{m} change [95% t]"] = with_interval(g, f"{m}_change", f"{m}_change_lo", f"{m}_change_hi", m)
         t["P(fail) on"] = with_interval(g, "p_fail_on", "p_fail_on_lo", "p_fail_on_hi", "on")
         t["P(fail) off"] = with_interval(g, "p_fail_off", "p_fail_off_lo", "p_fail_off_hi", "off")

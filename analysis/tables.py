@@ -25,7 +25,7 @@ from pipeline.expand.runs import cases as cases_of
 from pipeline.expand.stopping import case_states, design_figures, estimate
 from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.load import Spec, load_spec
-from pipeline.store.row import AXES
+from pipeline.vocabulary import INERTIA_AXES, MSE_METRICS
 
 NUMERIC_SWEEPS = ("kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "weight",
                   "snr_db", "mass_scale")
@@ -91,7 +91,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
     marg = margins_table(runs, req.get("gm_db_min", 6.0), req.get("pm_deg_min", 30.0), jobs)
     controllers = doc.get("sweep", {}).get("controller")
     pairs = in_sweep_order(pd.concat([paired(runs, cases, "controller", m, controllers)
-                                      for m in ("mse_x", "mse_y", "mse_z")], ignore_index=True),
+                                      for m in MSE_METRICS], ignore_index=True),
                            doc.get("sweep")) if "controller" in cases else pd.DataFrame()
     t1 = table1(paper_cases(summ, runs), flight_values(runs))
     dispersed = dispersed_columns(doc, runs)
@@ -184,7 +184,7 @@ def correlated_columns(spec: Spec) -> dict[str, list[str]]:
     named by their columns)."""
     def cols(name: str) -> list[str]:
         d = next(d for d in spec.dispersions if d.name == name)
-        return [f"{name}_{a}" for a in AXES] if d.name in VECTOR_FIELDS else [name]
+        return [f"{name}_{a}" for a in INERTIA_AXES] if d.name in VECTOR_FIELDS else [name]
     out: dict[str, list[str]] = {}
     for c in spec.correlations:
         for a, b in ((c.a, c.b), (c.b, c.a)):
@@ -240,7 +240,7 @@ def design_columns(spec: Spec) -> list[str]:
     out: list[str] = []
     for d in spec.dispersions:
         if d.per_axis:
-            out += [f"{d.name}_{a}" for a in AXES]
+            out += [f"{d.name}_{a}" for a in INERTIA_AXES]
         else:
             out.append(f"{d.name}_xx" if d.name in VECTOR_FIELDS else d.name)
     return out

@@ -19,7 +19,7 @@ from scipy import stats
 
 from analysis.comparison import compare, pairing
 from analysis.stats.differences import mcnemar_exact, newcombe_paired, newcombe_unpaired
-from analysis.stats.summary import METRICS
+from pipeline.vocabulary import METRICS
 from pipeline.cli import main
 from pipeline.commands.run import run_study
 from pipeline.spec.load import load_spec

@@ -42,6 +42,7 @@ from analysis.margins.filtered import nominal_variances
 from analysis.margins.linearise import run_loops
 from pipeline.sim.params import RunParams
 from pipeline.store.row import parameter_values
+from pipeline.vocabulary import POSITION_AXES
 
 FLIGHT_S = 600.0  # the test hover's length (s)
 EARLY_S = 5.0  # the early window starts here (s)
@@ -54,7 +55,7 @@ STEP_DB = 2.0  # the scan's step; a lateral loop 2 dB past its edge has a spectr
 SCAN_ROUNDS = 3  # the scan reaches 0 to TOP_DB
 TOP_DB = STEP_DB * (POINTS * SCAN_ROUNDS - 1)  # 46 dB
 REFINE_ROUNDS = 2  # 2 dB / 9 / 9: the edge within +-0.012 dB
-SIGNALS = ("x", "y", "z", "phi", "theta", "psi")
+SIGNALS = POSITION_AXES + ("phi", "theta", "psi")  # the trace's positions and Euler angles
 MODEL_BISECTIONS = 21  # the model's edge: the flights' scan, then bisection to 1e-6 dB
 
 
@@ -153,7 +154,7 @@ def verdict(status: str, cause: str, sat_frac: float, trace) -> Verdict:
     t = trace["t"].to_numpy()
     growth = {}
     for s in SIGNALS:
-        error = trace[s].to_numpy() - (trace[f"{s}_d"].to_numpy() if s in ("x", "y", "z") else 0.0)
+        error = trace[s].to_numpy() - (trace[f"{s}_d"].to_numpy() if s in POSITION_AXES else 0.0)
         early, late = spread(t, error, EARLY_S), spread(t, error, FLIGHT_S - WINDOW_S)
         growth[s] = late / early if early > 0.0 else (math.inf if late > 0.0 else 1.0)
     worst = max(growth, key=growth.get)

@@ -6,9 +6,10 @@ import numpy as np
 import pandas as pd
 
 from pipeline.inference.intervals import mean_interval, proportion_interval
+from pipeline.vocabulary import ATTITUDE_AXES, MSE_METRICS, POSITION_AXES
 
-LOOP_METRIC = {"x": "mse_x", "y": "mse_y", "z": "mse_z", "roll": "max_tilt_deg", "pitch": "max_tilt_deg",
-               "yaw": "max_tilt_deg"}
+LOOP_METRIC = {**dict(zip(POSITION_AXES, MSE_METRICS)), **dict.fromkeys(ATTITUDE_AXES, "max_tilt_deg")}
+"""The metric each loop's margins are set beside: its axis's tracking error, the tilt for attitude."""
 PM_BANDS = [-np.inf, 0.0, 15.0, 30.0, 45.0, 60.0, np.inf]
 GM_BANDS = [-np.inf, 0.0, 3.0, 6.0, 10.0, 20.0, np.inf]
 

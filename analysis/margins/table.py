@@ -10,13 +10,13 @@ from threadpoolctl import threadpool_limits
 
 from analysis.margins.batched import many_margins
 from analysis.margins.linearise import run_loops
+from pipeline.vocabulary import INERTIA_AXES
 
 # The run columns the linearised loops depend on: the controller by its law only (the geometric
 # laws linearise alike), the nominal vehicle and the engines for the canted engines' lateral force
-PLANT_COLUMNS = ["inertia_scale_xx", "inertia_scale_yy", "inertia_scale_zz", "mass_scale", "attitude_hz",
-                 "position_hz", "gravity_m_s2", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "kp_z", "kd_z",
-                 "kp_xy", "kd_xy", "ki_xy", "ki_z", "controller", "mass_kg", "inertia_kg_m2_xx",
-                 "inertia_kg_m2_yy", "inertia_kg_m2_zz", "engine_geometry"]
+PLANT_COLUMNS = [*(f"inertia_scale_{a}" for a in INERTIA_AXES), "mass_scale", "attitude_hz", "position_hz",
+                 "gravity_m_s2", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "kp_z", "kd_z", "kp_xy", "kd_xy", "ki_xy",
+                 "ki_z", "controller", "mass_kg", *(f"inertia_kg_m2_{a}" for a in INERTIA_AXES), "engine_geometry"]
 # the engine geometry's own columns: the msl numbers, or a custom geometry's rows (empty for msl)
 ENGINE_COLUMNS = ["engine_radius_m", "engine_height_m", "engine_spread_deg", "engine_cant_deg",
                   "engine_positions_m", "engine_directions"]

@@ -14,9 +14,12 @@ import math
 import pandas as pd
 
 from analysis.stats.paired import paired
+from pipeline.vocabulary import MSE_METRICS
 
 OPTIONS = {"estimator": "none", "ki_z": 0.0, "ki_xy": 0.0}  # option: its value in the paper's controllers
-BOUGHT = ("mse_x", "mse_y", "mse_z", "fuel_kg", "max_tilt_deg")
+BOUGHT = MSE_METRICS + ("fuel_kg", "max_tilt_deg")
+"""The metrics an option is judged on in options.csv: what a filter or integral action is bought for
+(tracking, fuel, tilt), a chosen subset of the metrics."""
 
 
 def paper_cases(summary: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:

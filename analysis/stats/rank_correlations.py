@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 
 from pipeline.inference.intervals import spearman_interval
-from analysis.stats.summary import METRICS
+from pipeline.vocabulary import METRICS
 
 
 def drivers(runs: pd.DataFrame, parameters: list[str], group: str | None = "controller",

@@ -10,7 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "fuel_kg")
+from pipeline.vocabulary import MSE_METRICS
+
+METRICS = MSE_METRICS + ("max_tilt_deg", "fuel_kg")
+"""The metrics a Sobol' study reports (sensitivity.csv): the tracking errors, the tilt and the fuel, a
+chosen subset of the metrics."""
 
 
 def sobol_indices(runs: pd.DataFrame, case_cols: list[str], parameters: list[str], n_rows: int,

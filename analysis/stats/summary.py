@@ -11,9 +11,8 @@ import pandas as pd
 from pipeline.inference.intervals import (mean_interval, proportion_interval, success_lower_bound,
                                       tolerance_bound, zero_failure_runs)
 from pipeline.inference.requirements import broken, fails_requirements, not_judged
+from pipeline.vocabulary import METRICS
 
-METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m", "final_err_m",
-           "osc_tilt_deg")  # every metric of a run (MODEL.md, "Outputs of one run"; "Oscillation")
 CLAIMS = ((0.9973, 0.90),)  # (reliability, confidence) of the zero-failure claim reported
 
 

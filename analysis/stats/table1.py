@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pandas as pd
 
+from pipeline.vocabulary import POSITION_AXES
+
 # MODEL.md, "What the paper found" (m^2); one noise realisation per cell in the paper
 PAPER = {
     ("linear", math.inf): (0.34, 0.30, 3.40), ("linear", 90.0): (0.40, 0.43, 4.00),
@@ -16,7 +18,6 @@ PAPER = {
     ("weighted_geometric", math.inf): (0.39, 0.29, 0.06), ("weighted_geometric", 90.0): (1.00, 0.45, 0.38),
     ("weighted_geometric", 80.0): (2.97, 2.73, 17.77),
 }
-AXES = ("x", "y", "z")
 PAPER_DURATION_S = 100.0  # MODEL.md, "Timing": the paper's flights
 FLIGHT = ("noise_model", "duration_s")  # what a cell's runs were flown under, beside the paper's
 
@@ -48,7 +49,7 @@ def table1(summary: pd.DataFrame, flight: dict[str, object] | None = None) -> pd
             row = {"controller": controller, "noise": "none" if math.isinf(snr) else f"SNR {snr:g} dB",
                    **({"noise_model": model} if model is not None else {}),
                    **({"duration_s": float(s["duration_s"])} if "duration_s" in s else {}), "n": int(s["n"])}
-            for axis, p in zip(AXES, paper):
+            for axis, p in zip(POSITION_AXES, paper):
                 m = f"mse_{axis}"
                 row[f"{m}"] = s[f"{m}_mean"]
                 row[f"{m}_lo"], row[f"{m}_hi"] = s[f"{m}_mean_lo"], s[f"{m}_mean_hi"]

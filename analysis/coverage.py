@@ -14,7 +14,7 @@ import pandas as pd
 from joblib import Parallel, delayed
 
 from analysis.stored import load
-from analysis.tables import adaptive_tables
+from analysis.design_tables import adaptive_tables
 from pipeline.commands.run import run_study
 from pipeline.spec.load import load_spec
 

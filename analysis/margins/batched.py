@@ -29,12 +29,12 @@ from analysis.margins.gain import gain_db, gain_margins, lower_gain_db, spectral
 from analysis.margins.loops import Loop
 
 
-def stack(loops: list[Loop]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B K, K, T) of loops of one state size, stacked on a first axis."""
+def stack(loops: list[Loop]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B K, T) of loops of one state size, stacked on a first axis."""
     A = np.array([l.A for l in loops])
     B = np.array([l.B for l in loops])
     K = np.array([l.K for l in loops])
-    return A, B @ K, K, np.array([l.T for l in loops])
+    return A, B @ K, np.array([l.T for l in loops])
 
 
 def characteristic(M: np.ndarray) -> np.ndarray:
@@ -125,7 +125,7 @@ def disk_margin(num: np.ndarray, den: np.ndarray, T: float, crossovers: tuple[fl
 
 def stack_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
     """``compute.loop_margins`` of every loop of a stack of one state size."""
-    A, BK, _, T = stack(loops)
+    A, BK, T = stack(loops)
     closed = A - BK
     stable = spectral_radius(closed) < 1.0
     factor, wpc, low = gain_margins(stacked(A, BK), T, stable)

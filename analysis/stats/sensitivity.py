@@ -1,6 +1,6 @@
 """Variance-based sensitivity (Sobol' indices) of a [sensitivity] study, with SALib.
 
-Replicate r of a case is row r of the study's Saltelli design (pipeline/expand/design.py), so the
+Replicate r of a case is row r of the study's Saltelli design (pipeline/expand/draws.py), so the
 metric in replicate order is SALib's Y; ``SALib.analyze.sobol.analyze`` gives the first-order and
 total indices with their bootstrap 95% intervals.
 """
@@ -10,7 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "fuel_kg")
+from pipeline.vocabulary import MSE_METRICS
+
+METRICS = MSE_METRICS + ("max_tilt_deg", "fuel_kg")
+"""The metrics a Sobol' study reports (sensitivity.csv): the tracking errors, the tilt and the fuel, a
+chosen subset of the metrics."""
 
 
 def sobol_indices(runs: pd.DataFrame, case_cols: list[str], parameters: list[str], n_rows: int,

@@ -1,11 +1,11 @@
-"""Driving parameters: Spearman rank correlation of each varied parameter with each metric."""
+"""What drives each metric (drivers.csv): Spearman rank correlation of each varied parameter with each metric."""
 
 from __future__ import annotations
 
 import pandas as pd
 
 from pipeline.inference.intervals import spearman_interval
-from analysis.stats.summary import METRICS
+from pipeline.vocabulary import METRICS
 
 
 def drivers(runs: pd.DataFrame, parameters: list[str], group: str | None = "controller",

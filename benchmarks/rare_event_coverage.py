@@ -6,7 +6,7 @@ The geometric controller on a 20 s circle with mass_scale ~ N(1, 0.05), no noise
 The truth comes from neither estimator: scipy's brentq finds the two mass edges where mse_z = 1
 (the flight as `simulate` flies it), and the normal tails beyond them give P(fail). Then
 STUDIES studies of seeds 1.. by subset simulation and as many by importance sampling, each an
-ordinary study in its own store (analysis/coverage.py), and for each method: the share of 95%
+ordinary study in its own store (pipeline/commands/repeated.py), and for each method: the share of 95%
 intervals that hold the truth, the mean estimate over the truth, the estimates' coefficient of
 variation beside the mean reported one, and the runs per study. About half an hour on 2 cores.
 """
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from scipy import optimize, stats
 
-from analysis.coverage import figures, repeated
+from pipeline.commands.repeated import figures, repeated
 from pipeline.sim import RunParams, simulate
 
 SIGMA = 0.05

@@ -1,5 +1,6 @@
 """The stages import only downward: no stage of the pipeline imports the analysis that reads its
-store, and no module imports, even inside a function, a module that imports it back."""
+store, the analysis never imports the command line above it, and no module imports, even inside a
+function, a module that imports it back (docs/architecture.md)."""
 
 from __future__ import annotations
 
@@ -75,6 +76,13 @@ def test_no_stage_of_the_pipeline_imports_the_analysis() -> None:
     below = {m for m in g if m.startswith("pipeline") and not any(
         m == t.replace("/", ".").removesuffix(".py") or m.startswith(t.replace("/", ".") + ".") for t in TOP)}
     offenders = {m: sorted(i for i in g[m] if i.startswith("analysis")) for m in sorted(below)}
+    assert {m: i for m, i in offenders.items() if i} == {}
+
+
+def test_the_analysis_never_imports_the_command_line() -> None:
+    g = graph()
+    offenders = {m: sorted(i for i in g[m] if i == "pipeline.cli" or i.startswith("pipeline.commands"))
+                 for m in sorted(g) if m.startswith("analysis")}
     assert {m: i for m, i in offenders.items() if i} == {}
 
 

@@ -3,7 +3,7 @@
 The closed form of tests/test_adaptive.py: a PD hover settles g |s - 1| / Kp_z from its target
 for a mass scale s, here s ~ N(1.01, 0.05), so P(final_err_m > c) is the sum of two unequal
 normal tails (8.4e-5 too heavy, 1.6e-5 too light). Each study is an ordinary one of its own
-seed (pipeline run, then the design's table, analysis/coverage.py); a 95% interval must hold
+seed (pipeline run, then the design's table, pipeline/commands/repeated.py); a 95% interval must hold
 the truth in 90% of them at least, and the coefficient of variation a study reports must be,
 on average, within 25% of the spread of the estimates over the studies. Subset simulation flies
 3 replications of 300 runs per level, below the default 4 x 1000 to fit in ten minutes: so few
@@ -15,7 +15,7 @@ import pytest
 from scipy import stats
 from scipy.optimize import brentq
 
-from analysis.coverage import figures, repeated
+from pipeline.commands.repeated import figures, repeated
 
 pytestmark = pytest.mark.slow
 

@@ -1,4 +1,5 @@
-"""Stage 5: one module per CLI command."""
+"""Stage 5, above the analysis: one module per CLI command, and ``repeated.py``, the repeated
+studies (run, then analysed) that the coverage checks of an interval fly."""
 
 from typing import Callable
 

@@ -1,7 +1,7 @@
 """What a [rare_event] interval promises, checked over repeated studies: the same spec under seeds
 1..n, each an ordinary study in a store of its own (run, then analysed), its rare_event.csv row
 kept. tests/test_rare_coverage.py checks a closed form this way, benchmarks/rare_event_coverage.py
-the lander case of issue 18.
+the lander case of issue 18. It runs the stages and reads the analysis, so it sits above both.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from scipy import signal
 
@@ -56,6 +56,35 @@ def test_phase_margin_matches_a_frequency_sweep():
     for name in ("roll", "z", "x"):
         loop = run_loops(NOMINAL)[name]
         assert loop_margins(loop)["pm_deg"] == pytest.approx(frequency_sweep_pm(loop), abs=0.2), name
+
+
+def test_a_root_near_the_unit_circle_where_the_gain_is_not_1_is_no_crossover():
+    """The |L| = 1 polynomial of this integral lateral loop has a root within python-control's
+    filter of the circle at 0.096 rad/s where |L| is 4.8: the stored path once took it for the
+    crossover (pm 32.4 deg). A dense sweep finds one crossover, at 0.628 rad/s, pm 43.4 deg."""
+    from analysis.margins.batched import many_margins
+
+    loop = run_loops(plant(controller="geometric", mass_scale=1.5, inertia_scale=(1.5, 1.0, 1.0), kp_xy=0.0625,
+                           kd_xy=1.0, ki_xy=0.01))["y"]
+    fast = many_margins([loop])[0]
+    assert fast["pm_deg"] == pytest.approx(frequency_sweep_pm(loop), abs=0.2)
+    assert fast["wgc_rad_s"] == pytest.approx(0.628, abs=1e-3)
+
+
+def test_the_disk_margin_sees_the_dip_where_a_root_nears_the_circle():
+    """Such a root marks a dip of 1 / |S - 1/2| (here 0.130 at 0.160 rad/s) that the coarse grid
+    misses when it is seeded at the crossovers alone (it then gave 0.235): the least of a dense
+    sweep is the stored disk margin."""
+    from analysis.margins.batched import many_margins
+
+    loop = run_loops(plant(controller="geometric", mass_scale=1.25, kp_xy=0.0234375, kd_xy=2.0, ki_xy=0.05))["x"]
+    n = 200_000
+    w = np.geomspace(1e-5, math.pi / loop.T, n)
+    res = np.exp(1j * w * loop.T)[:, None, None] * np.eye(len(loop.A)) - loop.A
+    L = (loop.K @ np.linalg.solve(res, np.broadcast_to(loop.B, (n, len(loop.A), 1))))[:, 0, 0]
+    dense = float(np.min(1.0 / np.abs(1.0 / (1.0 + L) - 0.5)))
+    assert dense == pytest.approx(0.1302, abs=1e-4)
+    assert many_margins([loop])[0]["disk_margin"] == pytest.approx(dense, rel=1e-4)
 
 
 def test_lateral_gain_margin_agrees_with_the_library_away_from_nyquist():
@@ -119,9 +148,35 @@ def test_disk_margin_grid_finds_the_sharp_peak_of_a_lightly_damped_loop():
     assert m["disk_margin"] == pytest.approx(dense, rel=0.01)
 
 
-def assert_same_margins(fast: dict, lib: dict, where: str) -> None:
-    """The batched margins of a loop against python-control's (compute.loop_margins)."""
+def swept_crossover(loop, n=100_000) -> tuple[float, float]:
+    """The most critical gain crossover (smallest |PM|) of a dense log sweep of L(e^{jwT}) up to
+    the Nyquist frequency, each |L| = 1 sign change refined linearly: (pm_deg, wgc_rad_s)."""
+    w = np.geomspace(1e-5, math.pi / loop.T, n)
+    res = np.exp(1j * w * loop.T)[:, None, None] * np.eye(len(loop.A)) - loop.A
+    L = (loop.K @ np.linalg.solve(res, np.broadcast_to(loop.B, (n, len(loop.A), 1))))[:, 0, 0]
+    d = np.abs(L) - 1.0
+    best = (math.inf, math.nan)
+    for i in np.flatnonzero(np.sign(d[:-1]) != np.sign(d[1:])):
+        f = d[i] / (d[i] - d[i + 1])
+        pm = (math.degrees(np.angle(L[i] + f * (L[i + 1] - L[i]))) % 360.0) - 180.0
+        if abs(pm) < abs(best[0]):
+            best = (pm, w[i] + f * (w[i + 1] - w[i]))
+    return best
+
+
+def assert_same_margins(fast: dict, lib: dict, where: str, loop=None) -> None:
+    """The batched margins of a loop against python-control's (compute.loop_margins). Where the
+    two phase margins differ, a dense frequency sweep of ``loop`` decides: the batched one must be
+    the sweep's (python-control's polynomial route can take a root near the unit circle where |L|
+    is not 1 for a crossover), and the crossover columns are then held to the sweep."""
     assert fast["stable"] == lib["stable"], where
+    if loop is not None and math.isfinite(lib["pm_deg"]) and abs(fast["pm_deg"] - lib["pm_deg"]) > 0.1:
+        pm, wgc = swept_crossover(loop)
+        assert fast["pm_deg"] == pytest.approx(pm, abs=0.1), (where, "pm_deg against the sweep", fast["pm_deg"], pm)
+        assert fast["wgc_rad_s"] == pytest.approx(wgc, rel=1e-3), (where, "wgc against the sweep")
+        # the disk margin's search starts at the crossovers: another start, the same minimum to 1%
+        assert fast["disk_margin"] == pytest.approx(lib["disk_margin"], rel=0.01), (where, "disk_margin")
+        lib = {**lib, **{c: fast[c] for c in ("pm_deg", "wgc_rad_s", "delay_margin_s", "disk_margin")}}
     # the delay margin is PM / w_gc: PM's 0.1 deg over w_gc (two crossovers a hair apart may swap)
     delay_tol = math.radians(0.1) / lib["wgc_rad_s"] if math.isfinite(lib["wgc_rad_s"]) else 1e-4
     for col, tol in (("gm_db", 0.01), ("gm_low_db", 0.01), ("pm_deg", 0.1), ("wgc_rad_s", 1e-6),
@@ -175,6 +230,7 @@ def test_batched_margins_agree_with_python_control_over_the_gain_grid():
 
 
 @settings(max_examples=60, deadline=None)
+@example("geometric", 1.5, 1.5, 1.0, 1.0, 0.0625, 1.0, 1.0, 1.0, 0.01, 0.0)  # a root near the circle, no crossing
 @given(st.sampled_from(["linear", "geometric", "weighted_geometric"]), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
        st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0),
        st.floats(0.5, 3.0), st.sampled_from([0.0, 0.01, 0.05]), st.sampled_from([0.0, 0.05, 0.3]))
@@ -189,7 +245,7 @@ def test_batched_margins_agree_with_python_control_on_drawn_plants(law, m, jx, j
         assume(False)  # not a rigid body (the triangle inequality): no run has it
     loops = run_loops(p)
     for (name, loop), fast in zip(loops.items(), many_margins(list(loops.values()))):
-        assert_same_margins(fast, loop_margins(loop), name)
+        assert_same_margins(fast, loop_margins(loop), name, loop)
         assert_gain_margins_are_python_controls_edges(fast, loop, name)
 
 

@@ -88,15 +88,32 @@ def on_circle(z: np.ndarray, T: np.ndarray, eps: float, zero: bool) -> tuple[np.
     return keep, w
 
 
+UNITY_TOL = 1e-3
+"""How far from 1 the loop's gain may be, on the unit circle at a root's angle, for the root to be
+a gain crossover (a genuine crossing is within 1e-9 on every loop of studies/; see the tests)."""
+
+
+def crosses_unity(num: np.ndarray, den: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Whether |L| is 1 on the unit circle at each root's angle: the filter ``eps ** (1/degree)``
+    alone keeps roots as far as 0.1 off the circle, where |L| may be far from 1 (a crossing that
+    is not one: python-control's tf path then has none, and a frequency sweep agrees)."""
+    on = np.exp(1j * np.angle(z))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.abs(np.abs(polyval(num, on) / polyval(den, on)) - 1.0) < UNITY_TOL
+
+
 def crossings(num: np.ndarray, den: np.ndarray, T: np.ndarray) -> dict[str, np.ndarray]:
-    """Phase margin and its crossover, and the library's gain margin, as ``stability_margins``."""
+    """Phase margin and its crossover, and the library's gain margin, as ``stability_margins``;
+    ``near``: the frequencies of the roots near the circle that are no crossover, where |1 + L|
+    has a dip the disk margin's search must see (the library's route takes them for crossovers)."""
     rows = np.arange(len(num))
     rnum, rden = num[:, ::-1], den[:, ::-1]
     p2 = polymul(den, rden)
     eps = np.finfo(float).eps ** (1 / p2.shape[1])
     with np.errstate(divide="ignore", invalid="ignore"):
         zc = roots(polymul(num, rnum) - p2)  # |L| = 1
-        keep, w = on_circle(zc, T, eps, zero=False)
+        near, w = on_circle(zc, T, eps, zero=False)
+        keep = near & crosses_unity(num, den, zc)  # eps is loose at high degree: a root near the circle
         pm = np.remainder(np.angle(polyval(num, zc) / polyval(den, zc), deg=True), 360.0) - 180.0
         i = np.argmin(np.where(keep, np.abs(pm), np.inf), axis=1)
         has_pm = keep[rows, i]
@@ -109,7 +126,7 @@ def crossings(num: np.ndarray, den: np.ndarray, T: np.ndarray) -> dict[str, np.n
     j = np.argmin(score, axis=1)
     has_gm = np.isfinite(score[rows, j])
     return {"pm": np.where(has_pm, pm[rows, i], math.inf), "wgc": np.where(has_pm, w[rows, i], math.nan),
-            "gm": np.where(has_gm, gm[rows, j], math.inf)}
+            "gm": np.where(has_gm, gm[rows, j], math.inf), "near": np.where(near & ~keep, w, math.nan)}
 
 
 def disk_margin(num: np.ndarray, den: np.ndarray, T: float, crossovers: tuple[float, float]) -> float:
@@ -144,7 +161,8 @@ def stack_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
             else math.inf,
             "pm_deg": pm, "wgc_rad_s": wgc, "wpc_rad_s": float(wpc[i]),
             "delay_margin_s": math.radians(pm) / wgc if ok and pm > 0 and np.isfinite(wgc) else math.nan,
-            "disk_margin": disk_margin(num[i], den[i], T[i], (wgc, float(wpc[i]))) if ok else math.nan,
+            "disk_margin": disk_margin(num[i], den[i], T[i], (wgc, float(wpc[i]), *lib["near"][i])) if ok
+            else math.nan,
             "stable": ok,
         })
     return out

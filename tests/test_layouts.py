@@ -7,7 +7,7 @@ import pytest
 
 from pipeline.sim import lanes as ln
 from pipeline.sim import layouts as lay
-from pipeline.sim.codes import CIRCLE, HOVER, METRIC_NAMES, TRACE_COLUMNS, TRAJECTORY_KINDS
+from pipeline.sim.codes import CIRCLE, HOVER, TRACE_COLUMNS, TRAJECTORY_KINDS
 from pipeline.sim.estimator import COV, EST, INPUT, N_AXES, N_POSITION_AXES, SIZE, axis_states
 from pipeline.sim.params import RunParams
 from pipeline.vocabulary import ATTITUDE_AXES, ESTIMATED_AXES, KERNEL_OUTPUTS, POSITION_AXES
@@ -91,7 +91,6 @@ def test_the_process_row_is_copied_onto_the_lane_rows_in_its_order():
 def test_the_metric_slots_index_the_kernel_outputs_in_order():
     assert [getattr(lay, name.upper()) for name in KERNEL_OUTPUTS] == list(range(len(KERNEL_OUTPUTS)))
     assert lay.N_OUTPUTS == len(KERNEL_OUTPUTS)
-    assert METRIC_NAMES == KERNEL_OUTPUTS  # codes' name is the vocabulary's
 
 
 def test_the_trace_slots_match_the_trace_columns():
@@ -167,3 +166,9 @@ def test_lane_metrics_writes_each_metric_into_its_named_slot():
     assert set(expected) == set(KERNEL_OUTPUTS)
     for name, value in expected.items():
         assert math.isclose(out[KERNEL_OUTPUTS.index(name)], value, rel_tol=1e-12), name
+
+
+def test_the_reference_slots_are_three_vectors_then_yaw():
+    slots = [lay.DESIRED_POSITION, lay.DESIRED_VELOCITY, lay.DESIRED_ACCELERATION]
+    covered = sorted(s + k for s in slots for k in range(3)) + [lay.DESIRED_YAW]
+    assert covered == list(range(lay.REFERENCE_SIZE))

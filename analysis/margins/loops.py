@@ -19,8 +19,6 @@ from scipy.signal import cont2discrete
 from analysis.margins.gain import spectral_radius
 from analysis.margins.hover import LateralPlant, lateral_plant
 
-LOOPS = ("roll", "pitch", "yaw", "z", "x", "y")
-
 
 @dataclass(frozen=True)
 class Loop:

@@ -12,13 +12,13 @@ import pandas as pd
 
 from pipeline.vocabulary import MSE_METRICS
 
-METRICS = MSE_METRICS + ("max_tilt_deg", "fuel_kg")
+SOBOL_METRICS = MSE_METRICS + ("max_tilt_deg", "fuel_kg")
 """The metrics a Sobol' study reports (sensitivity.csv): the tracking errors, the tilt and the fuel, a
 chosen subset of the metrics."""
 
 
 def sobol_indices(runs: pd.DataFrame, case_cols: list[str], parameters: list[str], n_rows: int,
-                  seed: int, metrics: tuple[str, ...] = METRICS) -> pd.DataFrame:
+                  seed: int, metrics: tuple[str, ...] = SOBOL_METRICS) -> pd.DataFrame:
     """Per case, parameter and metric: S1, S1_conf, ST, ST_conf. ``parameters`` are the design's
     columns in order; a case is analyzed once all its ``n_rows`` runs have the metric."""
     from SALib.analyze import sobol

@@ -6,7 +6,6 @@ a store never has to load the simulator.
 
 from __future__ import annotations
 
-from pipeline.vocabulary import KERNEL_OUTPUTS
 
 CONTROLLER_KINDS = {"linear": 0, "geometric": 1, "weighted_geometric": 2}
 LINEAR, GEOMETRIC, WEIGHTED_GEOMETRIC = (CONTROLLER_KINDS[k] for k in ("linear", "geometric", "weighted_geometric"))
@@ -20,7 +19,6 @@ DIVERGENCE_CAUSES = {
     GROUNDED: "altitude below 0",
     LOST: "position error limit exceeded",
 }
-METRIC_NAMES = KERNEL_OUTPUTS  # a lane's output slots (pipeline/vocabulary.py names them once)
 OSCILLATION_WINDOW_S = 20.0  # osc_tilt_deg: the tilt's spread over the last seconds flown
 OSCILLATION_MIN_FLOWN_S = 40.0  # and none (NaN) below this much flight: no steady part (MODEL.md, Oscillation)
 TRACE_COLUMNS = ("t", "x", "y", "z", "x_d", "y_d", "z_d", "phi", "theta", "psi",

@@ -14,7 +14,9 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim.codes import LINEAR, WEIGHTED_GEOMETRIC
-from pipeline.sim.layouts import Body, Gains
+from pipeline.sim.layouts import (DESIRED_ACCELERATION, DESIRED_POSITION, DESIRED_VELOCITY, DESIRED_YAW,
+                                  MEASURED_ANGLES, MEASURED_POSITION, MEASURED_RATES, MEASURED_VELOCITY, Body,
+                                  Gains)
 from pipeline.sim.rotations import attitude_error, euler_to_rotation, rotation_to_euler, wrap_angle
 
 
@@ -47,13 +49,15 @@ def position_loop(kind: int, meas: np.ndarray, ref: np.ndarray, model: Body, gai
                   integral: np.ndarray, T: float) -> tuple[float, np.ndarray, np.ndarray]:
     """Thrust u1, desired rotation R_d and desired ZXY Euler angles from one measurement; the
     integral of the position errors (updated in place) adds ki times it (MODEL.md, integral action)."""
-    ex, ey, ez = ref[0] - meas[0], ref[1] - meas[1], ref[2] - meas[2]
-    evx, evy, evz = ref[3] - meas[3], ref[4] - meas[4], ref[5] - meas[5]
+    p, v, a = DESIRED_POSITION, DESIRED_VELOCITY, DESIRED_ACCELERATION
+    mp, mv = MEASURED_POSITION, MEASURED_VELOCITY
+    ex, ey, ez = ref[p] - meas[mp], ref[p + 1] - meas[mp + 1], ref[p + 2] - meas[mp + 2]
+    evx, evy, evz = ref[v] - meas[mv], ref[v + 1] - meas[mv + 1], ref[v + 2] - meas[mv + 2]
     integrate(integral, (ex, ey, ez), gains, T)
-    ax = ref[6] + gains.kd_xy * evx + gains.kp_xy * ex + gains.ki_xy * integral[0]
-    ay = ref[7] + gains.kd_xy * evy + gains.kp_xy * ey + gains.ki_xy * integral[1]
-    az = ref[8] + gains.kd_z * evz + gains.kp_z * ez + gains.ki_z * integral[2]
-    yaw_d = ref[9]
+    ax = ref[a] + gains.kd_xy * evx + gains.kp_xy * ex + gains.ki_xy * integral[0]
+    ay = ref[a + 1] + gains.kd_xy * evy + gains.kp_xy * ey + gains.ki_xy * integral[1]
+    az = ref[a + 2] + gains.kd_z * evz + gains.kp_z * ez + gains.ki_z * integral[2]
+    yaw_d = ref[DESIRED_YAW]
     if kind == LINEAR:
         u1 = model.mass * (model.gravity + az)
         eta_d = np.array([
@@ -65,7 +69,7 @@ def position_loop(kind: int, meas: np.ndarray, ref: np.ndarray, model: Body, gai
     force = model.mass * np.array([ax, ay, az + model.gravity])
     Rd = desired_rotation(force, yaw_d)
     eta_d = np.array(rotation_to_euler(Rd))
-    eta = meas[6:9]
+    eta = meas[MEASURED_ANGLES:MEASURED_ANGLES + 3]
     if kind == WEIGHTED_GEOMETRIC:
         # eta_w = (w eta + eta_d) / (w + 1), with the angle difference wrapped
         step = np.empty(3)
@@ -81,16 +85,17 @@ def position_loop(kind: int, meas: np.ndarray, ref: np.ndarray, model: Body, gai
 def attitude_loop(kind: int, meas: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray, model: Body,
                   gains: Gains) -> np.ndarray:
     """Body moments M (N m) that steer the measured attitude to the target."""
-    w = meas[9:12]
+    w = meas[MEASURED_RATES:MEASURED_RATES + 3]
+    eta = meas[MEASURED_ANGLES:MEASURED_ANGLES + 3]
     J = np.array([model.jxx, model.jyy, model.jzz])
     if kind == LINEAR:
         acc = np.array([
-            gains.kp_att * (eta_d[0] - meas[6]) - gains.kd_att * w[0],
-            gains.kp_att * (eta_d[1] - meas[7]) - gains.kd_att * w[1],
-            gains.kp_yaw * wrap_angle(eta_d[2] - meas[8]) - gains.kd_yaw * w[2],
+            gains.kp_att * (eta_d[0] - eta[0]) - gains.kd_att * w[0],
+            gains.kp_att * (eta_d[1] - eta[1]) - gains.kd_att * w[1],
+            gains.kp_yaw * wrap_angle(eta_d[2] - eta[2]) - gains.kd_yaw * w[2],
         ])
         return J * acc
-    R = euler_to_rotation(meas[6], meas[7], meas[8])
+    R = euler_to_rotation(eta[0], eta[1], eta[2])
     e_R = attitude_error(Rd, R)
     k_R = np.array([gains.kp_att, gains.kp_att, gains.kp_yaw])
     k_w = np.array([gains.kd_att, gains.kd_att, gains.kd_yaw])

@@ -14,7 +14,7 @@ from pipeline.sim.kernel import fly
 from pipeline.sim.lanes import W
 from pipeline.sim.layouts import (ESTIMATOR_ON, ESTIMATOR_SIZE, MEASUREMENT_SIZE, N_SENSOR_GROUPS, PROCESS_ABSOLUTE,
                                   PROCESS_GROUPS, PROCESS_ON, PROCESS_RELATIVE, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR,
-                                  STATUS_CODE, Batch, Body, Gains, Limits, Timing)
+                                  STATUS_CODE, TRACE_SIZE, Batch, Body, Gains, Limits, Timing)
 from pipeline.sim.params import ParamError, RunParams
 from pipeline.vocabulary import KERNEL_OUTPUTS
 
@@ -125,7 +125,7 @@ def fly_prepared(t: Timing, lanes: list[dict[str, np.ndarray]]) -> list[RunResul
         group = lanes[first:first + W]
         batch = Batch(**{f: np.ascontiguousarray(np.array([g[f] for g in group])) for f in Batch._fields})
         n_trace_max = -(-t.n_steps // t.steps_per_trace) if t.steps_per_trace else 0
-        trace = np.empty((len(group), n_trace_max, len(TRACE_COLUMNS)))
+        trace = np.empty((len(group), n_trace_max, TRACE_SIZE))
         rngs = tuple(g["rng"] for g in group) + tuple(np.random.default_rng(0) for _ in range(W - len(group)))
         metrics, n_trace = fly(t, batch, trace, rngs)  # always W generators: one compiled signature
         results += [result(metrics[i], trace[i, :n_trace[i]] if t.steps_per_trace else None)

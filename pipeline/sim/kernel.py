@@ -39,15 +39,15 @@ from pipeline.sim.engines import N_ENGINES
 from pipeline.sim.estimator import SIZE as FILTER_SIZE
 from pipeline.sim.estimator import filter_measurement, set_inputs
 from pipeline.sim.lanes import W
-from pipeline.sim.layouts import (ESTIMATOR_ON, GRAVITY, JXX, JYY, JZZ, MASS, MEASUREMENT_SIZE, N_OUTPUTS,
-                                  PROCESS_ON, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR, THRUST_NOISE, Batch, Limits,
-                                  Timing, as_body, as_gains, as_limits)
+from pipeline.sim.layouts import (DESIRED_POSITION, ESTIMATOR_ON, GRAVITY, JXX, JYY, JZZ, MASS, MEASUREMENT_SIZE, N_OUTPUTS,
+                                  PROCESS_ON, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR, REFERENCE_SIZE, THRUST_NOISE,
+                                  Batch, Limits, Timing, as_body, as_gains, as_limits)
 from pipeline.sim.metrics import accumulate, lane_metrics, oscillation
 from pipeline.sim.process_noise import perturbed
 from pipeline.sim.sensors import measure, measurement_variances
 from pipeline.sim.thrusters import hold_wrench, realised_thrusts
 from pipeline.sim.trace import record_trace
-from pipeline.sim.trajectories import DESIRED_POSITION, REFERENCE_SIZE, advance_desired, circle_form, desired
+from pipeline.sim.trajectories import advance_desired, circle_form, desired
 
 __all__ = ["Batch", "Limits", "Timing", "fly"]
 

@@ -131,6 +131,10 @@ MEASURED_POSITION, MEASURED_VELOCITY, MEASURED_ANGLES, MEASURED_RATES = (GROUP_S
                                                                          range(len(SENSOR_GROUPS)))
 MEASUREMENT_SIZE = GROUP_SIZE * len(SENSOR_GROUPS)
 
+# the reference a trajectory writes: desired position, velocity and acceleration (3 each), then yaw
+DESIRED_POSITION, DESIRED_VELOCITY, DESIRED_ACCELERATION, DESIRED_YAW = 0, 3, 6, 9
+REFERENCE_SIZE = 10
+
 # a row of Batch.noise_relative and Batch.noise_absolute: the sensor groups, then the thrusters
 NOISE_GROUPS = SENSOR_GROUPS + ("thrusters",)
 POSITION_NOISE, VELOCITY_NOISE, ANGLE_NOISE, RATE_NOISE, THRUST_NOISE = range(len(NOISE_GROUPS))

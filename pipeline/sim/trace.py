@@ -7,10 +7,10 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim.lanes import QW, QZ, X, Z
-from pipeline.sim.layouts import (TRACE_ANGLES, TRACE_DESIRED, TRACE_DESIRED_ANGLES, TRACE_POSITION,
-                                  TRACE_THRUSTS, TRACE_TIME)
+from pipeline.sim.layouts import (DESIRED_POSITION, REFERENCE_SIZE, TRACE_ANGLES, TRACE_DESIRED,
+                                  TRACE_DESIRED_ANGLES, TRACE_POSITION, TRACE_THRUSTS, TRACE_TIME)
 from pipeline.sim.rotations import quaternion_to_rotation, rotation_to_euler
-from pipeline.sim.trajectories import DESIRED_POSITION, REFERENCE_SIZE, desired
+from pipeline.sim.trajectories import desired
 
 
 @njit(cache=True)

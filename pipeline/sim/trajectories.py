@@ -20,12 +20,10 @@ from numba import njit
 
 from pipeline.sim import lanes as ln
 from pipeline.sim.codes import CIRCLE
-from pipeline.sim.layouts import ALTITUDE, PERIOD, RADIUS
+from pipeline.sim.layouts import (ALTITUDE, DESIRED_ACCELERATION, DESIRED_POSITION, DESIRED_VELOCITY,
+                                  DESIRED_YAW, PERIOD, RADIUS, REFERENCE_SIZE)
 from pipeline.sim.lanes import W
 
-REFERENCE_SIZE = 10
-# the slots of ``out``: desired position, velocity and acceleration (3 each), then yaw
-DESIRED_POSITION, DESIRED_VELOCITY, DESIRED_ACCELERATION, DESIRED_YAW = 0, 3, 6, 9
 
 
 @njit(cache=True)
@@ -34,10 +32,11 @@ def circle(t: float, params: np.ndarray, out: np.ndarray) -> None:
     rho, period, h0 = params[RADIUS], params[PERIOD], params[ALTITUDE]
     w = 2.0 * math.pi / period
     c, s = math.cos(w * t), math.sin(w * t)
-    out[0], out[1], out[2] = rho * c, rho * s, h0
-    out[3], out[4], out[5] = -rho * w * s, rho * w * c, 0.0
-    out[6], out[7], out[8] = -rho * w * w * c, -rho * w * w * s, 0.0
-    out[9] = 0.0
+    p, v, a = DESIRED_POSITION, DESIRED_VELOCITY, DESIRED_ACCELERATION
+    out[p], out[p + 1], out[p + 2] = rho * c, rho * s, h0
+    out[v], out[v + 1], out[v + 2] = -rho * w * s, rho * w * c, 0.0
+    out[a], out[a + 1], out[a + 2] = -rho * w * w * c, -rho * w * w * s, 0.0
+    out[DESIRED_YAW] = 0.0
 
 
 @njit(cache=True)

@@ -148,9 +148,10 @@ def test_disk_margin_grid_finds_the_sharp_peak_of_a_lightly_damped_loop():
     assert m["disk_margin"] == pytest.approx(dense, rel=0.01)
 
 
-def swept_crossover(loop, n=100_000) -> tuple[float, float]:
+def swept_crossover(loop, n=100_000) -> tuple[float, float, float]:
     """The most critical gain crossover (smallest |PM|) of a dense log sweep of L(e^{jwT}) up to
-    the Nyquist frequency, each |L| = 1 sign change refined linearly: (pm_deg, wgc_rad_s)."""
+    the Nyquist frequency, each |L| = 1 sign change refined linearly, and the least disk margin
+    1 / |S - 1/2| on the sweep: (pm_deg, wgc_rad_s, disk_margin)."""
     w = np.geomspace(1e-5, math.pi / loop.T, n)
     res = np.exp(1j * w * loop.T)[:, None, None] * np.eye(len(loop.A)) - loop.A
     L = (loop.K @ np.linalg.solve(res, np.broadcast_to(loop.B, (n, len(loop.A), 1))))[:, 0, 0]
@@ -161,7 +162,7 @@ def swept_crossover(loop, n=100_000) -> tuple[float, float]:
         pm = (math.degrees(np.angle(L[i] + f * (L[i + 1] - L[i]))) % 360.0) - 180.0
         if abs(pm) < abs(best[0]):
             best = (pm, w[i] + f * (w[i + 1] - w[i]))
-    return best
+    return (*best, float(np.min(1.0 / np.abs(1.0 / (1.0 + L) - 0.5))))
 
 
 def assert_same_margins(fast: dict, lib: dict, where: str, loop=None) -> None:
@@ -171,12 +172,19 @@ def assert_same_margins(fast: dict, lib: dict, where: str, loop=None) -> None:
     is not 1 for a crossover), and the crossover columns are then held to the sweep."""
     assert fast["stable"] == lib["stable"], where
     if loop is not None and math.isfinite(lib["pm_deg"]) and abs(fast["pm_deg"] - lib["pm_deg"]) > 0.1:
-        pm, wgc = swept_crossover(loop)
+        pm, wgc, disk = swept_crossover(loop)
         assert fast["pm_deg"] == pytest.approx(pm, abs=0.1), (where, "pm_deg against the sweep", fast["pm_deg"], pm)
         assert fast["wgc_rad_s"] == pytest.approx(wgc, rel=1e-3), (where, "wgc against the sweep")
-        # the disk margin's search starts at the crossovers: another start, the same minimum to 1%
-        assert fast["disk_margin"] == pytest.approx(lib["disk_margin"], rel=0.01), (where, "disk_margin")
+        # the disk margin's search starts at other frequencies then: the sweep's least, to 1%
+        if fast["stable"]:
+            assert fast["disk_margin"] == pytest.approx(disk, rel=0.01), (where, "disk_margin", fast["disk_margin"], disk)
         lib = {**lib, **{c: fast[c] for c in ("pm_deg", "wgc_rad_s", "delay_margin_s", "disk_margin")}}
+    if loop is not None and fast["stable"] and fast["disk_margin"] != pytest.approx(lib["disk_margin"], rel=1e-6):
+        # the batched search also starts where a root nears the circle, and so can find a dip the
+        # library's search (started at its crossovers) misses: the sweep's least decides, to 1%
+        disk = swept_crossover(loop)[2]
+        assert fast["disk_margin"] == pytest.approx(disk, rel=0.01), (where, "disk_margin", fast["disk_margin"], disk)
+        lib = {**lib, "disk_margin": fast["disk_margin"]}
     # the delay margin is PM / w_gc: PM's 0.1 deg over w_gc (two crossovers a hair apart may swap)
     delay_tol = math.radians(0.1) / lib["wgc_rad_s"] if math.isfinite(lib["wgc_rad_s"]) else 1e-4
     for col, tol in (("gm_db", 0.01), ("gm_low_db", 0.01), ("pm_deg", 0.1), ("wgc_rad_s", 1e-6),

@@ -29,7 +29,11 @@ def state_finite(e2: float, cos_tilt: float, new: tuple) -> bool:
 def divergence_code(A: np.ndarray, l: int, flying: bool, finite: bool, cos_tilt: float, z: float,
                     e2: float) -> float:
     """The status code of lane l after a step: 0 while it flies on (or had stopped before), else
-    the first of its divergences."""
-    return (0.0 if not flying else NOT_FINITE if not finite else TILTED
-            if cos_tilt < A[ln.COS_TILT_LIMIT * W + l] else GROUNDED if z < 0.0 else LOST
-            if e2 > A[ln.ERROR2_LIMIT * W + l] else 0.0)
+    the first of its divergences. Written as a chain of float selects, the last cause first and
+    each earlier one over it: a nested conditional of int codes here keeps the lane loop from
+    vectorising (batch cost 0.45 against 0.39 of the floor, benchmarks/bench_sim.py)."""
+    code = float(LOST) if e2 > A[ln.ERROR2_LIMIT * W + l] else 0.0
+    code = float(GROUNDED) if z < 0.0 else code
+    code = float(TILTED) if cos_tilt < A[ln.COS_TILT_LIMIT * W + l] else code
+    code = float(NOT_FINITE) if not finite else code
+    return code if flying else 0.0

@@ -21,3 +21,7 @@ ATTITUDE_AXES = ("roll", "pitch", "yaw")
 """The body axes of attitude and rate."""
 ESTIMATED_AXES = POSITION_AXES + ATTITUDE_AXES
 """The six axes the Kalman filter estimates, each a (value, rate) pair."""
+ENGINES = tuple(str(i) for i in range(8))
+"""The eight engines by index; a per-engine parameter's columns end in these."""
+MISALIGNMENT_AXES = ("x", "y")
+"""An engine's misalignment: a small turn about body x, then about body y."""

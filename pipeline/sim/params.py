@@ -12,12 +12,28 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from pipeline.sim.codes import CONTROLLER_KINDS, TRAJECTORY_KINDS
+from pipeline.vocabulary import ATTITUDE_AXES, ENGINES, INERTIA_AXES, MISALIGNMENT_AXES, POSITION_AXES
 
 ENGINE_GEOMETRIES = ("msl", "custom")
 NOISE_MODELS = ("measurement", "process")
 ESTIMATORS = ("none", "kalman")
-VECTOR_FIELDS = ("inertia_kg_m2", "inertia_scale")
+ALLOCATIONS = ("nominal", "aware")
+VECTOR_FIELDS = ("inertia_kg_m2", "inertia_scale")  # the per-axis inertia (one draw for all axes unless per_axis)
 MATRIX_FIELDS = ("engine_positions_m", "engine_directions")
+ELEMENTS: dict[str, tuple[str, ...]] = {
+    "inertia_kg_m2": INERTIA_AXES, "inertia_scale": INERTIA_AXES,
+    "cg_offset_m": POSITION_AXES, "thrust_scale": ENGINES,
+    "misalignment_deg": tuple(f"{e}_{a}" for e in ENGINES for a in MISALIGNMENT_AXES),
+    "position_bias_m": POSITION_AXES, "velocity_bias_m_s": POSITION_AXES,
+    "angle_bias_rad": ATTITUDE_AXES, "rate_bias_rad_s": ATTITUDE_AXES,
+    "position_error_m": POSITION_AXES, "velocity_error_m_s": POSITION_AXES,
+    "attitude_error_deg": ATTITUDE_AXES, "rate_error_deg_s": ATTITUDE_AXES,
+    "wind_m_s": POSITION_AXES,
+}
+"""Every parameter given as a vector of numbers: the names of its elements, in order (a stored
+column per element: ``{name}_{element}``). misalignment_deg is 8 rows of 2 angles, read row by row."""
+CAMPAIGN_VECTORS = tuple(n for n in ELEMENTS if n not in VECTOR_FIELDS)
+"""The campaign's vectors (MODEL.md, Campaign dispersions): a scalar dispersion draws each element."""
 
 
 def _p(table: str, default: Any, doc: str) -> Any:
@@ -56,6 +72,16 @@ class RunParams:
     mass_scale: float = _p("plant", 1.0, "true mass / nominal mass")
     inertia_scale: tuple[float, float, float] = _p("plant", (1.0, 1.0, 1.0),
                                                    "true inertia / nominal, per axis")
+    cg_offset_m: tuple[float, float, float] = _p("plant", (0.0, 0.0, 0.0),
+                                                 "true centre of mass - nominal, body axes (m)")
+    thrust_scale: tuple[float, ...] = _p("plant", (1.0,) * 8, "delivered / commanded thrust, per engine")
+    misalignment_deg: tuple[tuple[float, float], ...] = _p(
+        "plant", ((0.0, 0.0),) * 8, "per engine: direction turned about body x, then body y (deg)")
+    engine_out: int = _p("plant", -1, "engine that fails (0..7; -1 = none)")
+    engine_out_s: float = _p("plant", 0.0, "time the engine fails (s)")
+    actuator_tau_s: float = _p("plant", 0.0, "first-order lag of every engine (s; 0 = none)")
+    actuator_delay_s: float = _p("plant", 0.0, "transport delay, attitude update to engines (s)")
+    fuel_depletion: bool = _p("plant", False, "the true mass falls with the fuel burnt")
     # [trajectory]
     trajectory: str = _p("trajectory", "circle", "circle or hover")
     radius_m: float = _p("trajectory", 10.0, "circle radius (m)")
@@ -74,6 +100,8 @@ class RunParams:
     kd_yaw: float = _p("controller", 2.0, "yaw rate gain (1/s)")
     ki_xy: float = _p("controller", 0.0, "lateral integral gain (1/s^3; 0 = the paper's PD)")
     ki_z: float = _p("controller", 0.0, "vertical integral gain (1/s^3; 0 = the paper's PD)")
+    allocation: str = _p("controller", "nominal",
+                         "after an engine-out: nominal (eight engines) or aware (the seven left)")
     i_limit_m_s2: float = _p("controller", 1.0, "anti-windup: |ki * integral| at most this (m/s^2)")
     estimator: str = _p("controller", "none", "none (raw measurement) or kalman (a filter per axis)")
     kalman_accel_m_s2: float = _p("controller", 0.1, "kalman: sigma of the unmodelled acceleration (m/s^2)")
@@ -88,15 +116,32 @@ class RunParams:
     angle_sigma_rad: float | None = _p("noise", None, "absolute Euler angle noise (rad)")
     rate_sigma_rad_s: float | None = _p("noise", None, "absolute body rate noise (rad/s)")
     thrust_sigma_n: float | None = _p("noise", None, "absolute thrust noise per engine (N)")
+    position_bias_m: tuple[float, float, float] = _p("noise", (0.0, 0.0, 0.0), "position sensor bias (m)")
+    velocity_bias_m_s: tuple[float, float, float] = _p("noise", (0.0, 0.0, 0.0), "velocity sensor bias (m/s)")
+    angle_bias_rad: tuple[float, float, float] = _p("noise", (0.0, 0.0, 0.0),
+                                                    "Euler angle sensor bias, roll pitch yaw (rad)")
+    rate_bias_rad_s: tuple[float, float, float] = _p("noise", (0.0, 0.0, 0.0), "body rate sensor bias (rad/s)")
+    sensor_latency_s: float = _p("noise", 0.0, "an update reads the state this much earlier (s)")
+    # [initial]: the start state is the trajectory's start plus these
+    position_error_m: tuple[float, float, float] = _p("initial", (0.0, 0.0, 0.0), "initial position error (m)")
+    velocity_error_m_s: tuple[float, float, float] = _p("initial", (0.0, 0.0, 0.0),
+                                                        "initial velocity error (m/s)")
+    attitude_error_deg: tuple[float, float, float] = _p("initial", (0.0, 0.0, 0.0),
+                                                        "initial attitude error, ZXY roll pitch yaw (deg)")
+    rate_error_deg_s: tuple[float, float, float] = _p("initial", (0.0, 0.0, 0.0),
+                                                      "initial body rate error (deg/s)")
+    # [environment]: drag acts only in moving air (a wind or a gust), so still air is the paper's vehicle
+    wind_m_s: tuple[float, float, float] = _p("environment", (0.0, 0.0, 0.0), "constant wind, inertial (m/s)")
+    gust_sigma_m_s: float = _p("environment", 0.0, "Gauss-Markov gust sigma per axis (m/s)")
+    gust_tau_s: float = _p("environment", 2.0, "Gauss-Markov gust correlation time (s)")
+    air_density_kg_m3: float = _p("environment", 0.020, "air density (kg/m^3; Mars surface)")
+    drag_area_m2: float = _p("environment", 10.0, "drag coefficient times area, C_d A (m^2)")
     # identity
     seed: int = field(default=0, metadata={"table": None, "doc": "seed of the run's noise"})
 
     def __post_init__(self) -> None:
-        for name in VECTOR_FIELDS:
-            value = getattr(self, name)
-            if isinstance(value, (int, float)):
-                value = (value, value, value)
-            object.__setattr__(self, name, tuple(float(v) for v in value))
+        for name in ELEMENTS:
+            object.__setattr__(self, name, as_vector(name, getattr(self, name)))
         for name in MATRIX_FIELDS:
             value = getattr(self, name)
             if value is not None:
@@ -124,6 +169,28 @@ class RunParams:
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         values.update(changes)
         return RunParams(**values)
+
+
+def as_vector(name: str, value: Any) -> Any:
+    """A vector parameter as its tuple of floats (a scalar gives every element; misalignment_deg
+    stays 8 rows of 2); a value of the wrong shape is kept for ``validate`` to name."""
+    n = len(ELEMENTS[name])
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        flat = (float(value),) * n
+    else:
+        try:
+            flat = tuple(float(v) for row in value for v in (row if isinstance(row, (tuple, list)) else (row,)))
+        except (TypeError, ValueError):
+            return value
+        if len(flat) != n or (name == "misalignment_deg" and not all(
+                isinstance(r, (tuple, list)) and len(r) == 2 for r in value)):
+            return value
+    return tuple(zip(flat[0::2], flat[1::2])) if name == "misalignment_deg" else flat
+
+
+def elements(name: str, value: Any) -> tuple[float, ...]:
+    """The numbers of a vector parameter's value, in the order of ``ELEMENTS[name]``."""
+    return tuple(v for row in value for v in row) if name == "misalignment_deg" else tuple(value)
 
 
 class ParamError(ValueError):
@@ -162,6 +229,26 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
         value = getattr(p, name)
         need(len(value) == 3 and all(_finite(v) and v > 0 for v in value), name,
              f"must be 3 finite numbers > 0, got {list(value)!r}")
+    for name in CAMPAIGN_VECTORS:
+        value, n = getattr(p, name), len(ELEMENTS[name])
+        shape = "8 rows of 2 angles" if name == "misalignment_deg" else f"{n} numbers (or one for all)"
+        ok = isinstance(value, tuple) and len(value) == (8 if name == "misalignment_deg" else n)
+        need(ok and all(_finite(v) for v in elements(name, value)), name, f"must be {shape}, finite, got {value!r}")
+    need(all(_finite(v) and v >= 0 for v in p.thrust_scale) if isinstance(p.thrust_scale, tuple) else True,
+         "thrust_scale", f"must be >= 0 per engine, got {p.thrust_scale!r}")
+    if isinstance(p.misalignment_deg, tuple) and all(isinstance(r, tuple) for r in p.misalignment_deg):
+        need(all(abs(v) < 90 for v in elements("misalignment_deg", p.misalignment_deg)), "misalignment_deg",
+             "angles must be below 90 deg")
+    need(isinstance(p.engine_out, int) and not isinstance(p.engine_out, bool) and -1 <= p.engine_out <= 7,
+         "engine_out", f"must be an engine index 0..7, or -1 for none, got {p.engine_out!r}")
+    for name in ("engine_out_s", "actuator_tau_s", "actuator_delay_s", "sensor_latency_s", "gust_sigma_m_s",
+                 "air_density_kg_m3", "drag_area_m2"):
+        value = getattr(p, name)
+        need(_finite(value) and value >= 0, name, f"must be a finite number >= 0, got {value!r}")
+    need(_finite(p.gust_tau_s) and p.gust_tau_s > 0, "gust_tau_s", f"must be a finite number > 0, got {p.gust_tau_s!r}")
+    need(isinstance(p.fuel_depletion, bool), "fuel_depletion", f"must be true or false, got {p.fuel_depletion!r}")
+    need(p.allocation in ALLOCATIONS, "allocation",
+         f"must be one of {', '.join(ALLOCATIONS)}, got {p.allocation!r}")
     if not problems:
         true_j = [a * b for a, b in zip(p.inertia_kg_m2, p.inertia_scale)]
         for name, j in (("inertia_kg_m2", p.inertia_kg_m2), ("inertia_scale", true_j)):

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import SpecError
-from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, parameter_fields
+from pipeline.sim.params import CAMPAIGN_VECTORS, ELEMENTS, MATRIX_FIELDS, VECTOR_FIELDS, parameter_fields
 from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 from pipeline.spec.keys import suggest
 
@@ -68,6 +68,22 @@ def check_type(path: Path, key: str, name: str, value: Any) -> Any:
                 raise SpecError(path, key, f"must be one number or a list of 3, got {len(value)} items")
             return tuple(number(v) for v in value)
         return number(value)
+    if name == "misalignment_deg":
+        if not (isinstance(value, list) and len(value) == 8 and all(
+                isinstance(r, list) and len(r) == 2 for r in value)):
+            return number(value)  # one angle for every element, or a SpecError naming the key
+        return tuple(tuple(number(v) for v in row) for row in value)
+    if name in CAMPAIGN_VECTORS:
+        n = len(ELEMENTS[name])
+        if isinstance(value, list):
+            if len(value) != n:
+                raise SpecError(path, key, f"must be one number or a list of {n}, got {len(value)} items")
+            return tuple(number(v) for v in value)
+        return number(value)
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise SpecError(path, key, f"must be true or false, got {value!r}")
+        return value
     if name in MATRIX_FIELDS:
         if not (isinstance(value, list) and len(value) == 8 and all(
                 isinstance(r, list) and len(r) == 3 for r in value)):

@@ -1,6 +1,7 @@
 """The columns of the run table (STUDIES.md) as one fixed Arrow schema.
 
-Every run parameter is a column (vectors as _xx/_yy/_zz, the engine matrices
+Every run parameter is a column (a vector one per element, ``{name}_{element}`` of
+``params.ELEMENTS``: inertia as _xx/_yy/_zz, per engine _0 ... _7; the engine matrices
 of a custom geometry as JSON text), so the table is self-describing and every
 chunk file has the same schema. ``code_version`` names the code that made the
 row (pipeline/version.py); the row itself is built in ``pipeline/store/row.py``.
@@ -13,8 +14,8 @@ from typing import Any
 
 import pyarrow as pa
 
-from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, RunParams
-from pipeline.vocabulary import INERTIA_AXES, METRICS
+from pipeline.sim.params import ELEMENTS, MATRIX_FIELDS, RunParams
+from pipeline.vocabulary import METRICS
 
 IDENTITY = [("run_id", pa.string()), ("case_id", pa.string()), ("replicate", pa.int64()),
             ("seed", pa.int64()), ("status", pa.string()), ("t_end_s", pa.float64()),
@@ -23,13 +24,15 @@ IDENTITY = [("run_id", pa.string()), ("case_id", pa.string()), ("replicate", pa.
 
 
 def parameter_columns() -> list[tuple[str, pa.DataType]]:
-    """One column per scalar run parameter, three per vector, JSON text per engine matrix."""
+    """One column per scalar run parameter, one per element of a vector, JSON text per engine matrix."""
     cols: list[tuple[str, pa.DataType]] = []
     for f in fields(RunParams):
         if f.name == "seed":
             continue
-        if f.name in VECTOR_FIELDS:
-            cols += [(f"{f.name}_{a}", pa.float64()) for a in INERTIA_AXES]
+        if f.name in ELEMENTS:
+            cols += [(f"{f.name}_{e}", pa.float64()) for e in ELEMENTS[f.name]]
+        elif isinstance(f.default, bool):
+            cols.append((f.name, pa.bool_()))
         elif isinstance(f.default, str) or f.name in MATRIX_FIELDS:
             cols.append((f.name, pa.string()))
         elif isinstance(f.default, int) and not isinstance(f.default, bool):

@@ -12,9 +12,9 @@ from dataclasses import fields
 from typing import TYPE_CHECKING, Any
 
 from pipeline.expand.run import Run
-from pipeline.sim.params import MATRIX_FIELDS, VECTOR_FIELDS, RunParams
+from pipeline.sim.params import ELEMENTS, MATRIX_FIELDS, RunParams, elements
 from pipeline.version import CODE_VERSION
-from pipeline.vocabulary import INERTIA_AXES, METRICS
+from pipeline.vocabulary import METRICS
 
 if TYPE_CHECKING:
     from pipeline.sim.flight import RunResult
@@ -28,8 +28,8 @@ def parameter_values(params: RunParams | None) -> dict[str, Any]:
         value = getattr(params, f.name)
         if f.name == "seed":
             continue
-        if f.name in VECTOR_FIELDS:
-            out.update({f"{f.name}_{a}": v for a, v in zip(INERTIA_AXES, value)})
+        if f.name in ELEMENTS:
+            out.update(element_columns(f.name, elements(f.name, value)))
         elif f.name in MATRIX_FIELDS:
             out[f.name] = None if value is None else json.dumps(value)
         else:
@@ -37,14 +37,19 @@ def parameter_values(params: RunParams | None) -> dict[str, Any]:
     return out
 
 
+def element_columns(name: str, values: tuple) -> dict[str, Any]:
+    """The columns of a vector parameter's elements (``ELEMENTS[name]``): ``{name}_{element}``."""
+    return {f"{name}_{e}": v for e, v in zip(ELEMENTS[name], values)}
+
+
 def refused_columns(case_params: RunParams, drawn: dict[str, Any]) -> dict[str, Any]:
     """The parameter columns of a run whose drawn values make no valid vehicle: its case's, with
     the values drawn (None where unknown) in the dispersed parameters' columns."""
     out = parameter_values(case_params)
     for name, value in drawn.items():
-        if name in VECTOR_FIELDS:
-            values = value if isinstance(value, tuple) else (value,) * 3
-            out.update({f"{name}_{a}": v for a, v in zip(INERTIA_AXES, values)})
+        if name in ELEMENTS:
+            values = value if isinstance(value, tuple) else (value,) * len(ELEMENTS[name])
+            out.update(element_columns(name, values))
         else:
             out[name] = value
     return out

@@ -12,9 +12,8 @@ import pandas as pd
 from pipeline.expand.adaptive import progress, stored_rows
 from pipeline.expand.cases import cases as cases_of
 from pipeline.expand.stopping import case_states, design_figures, estimate
-from pipeline.sim.params import VECTOR_FIELDS
+from pipeline.spec.joint import column_names
 from pipeline.spec.study import Spec
-from pipeline.vocabulary import INERTIA_AXES
 
 
 def adaptive_tables(spec: Spec, runs: pd.DataFrame) -> dict[str, pd.DataFrame]:
@@ -47,7 +46,7 @@ def worst_case_row(spec: Spec, res) -> dict:
     w = spec.worst_case
     return {"metric": w.metric, "goal": "maximize" if w.maximize else "minimize", "value": res.value,
             "status": res.row["status"], "run_id": res.run.run_id,
-            **{c: res.row.get(c) for c in design_columns(spec)}, "n_runs": res.n_runs}
+            **{c: res.row.get(c) for c in column_names(spec.dispersions)}, "n_runs": res.n_runs}
 
 
 def not_a_sample(summ: pd.DataFrame) -> pd.DataFrame:
@@ -100,14 +99,3 @@ def sequential_summary(summ: pd.DataFrame, runs: pd.DataFrame, stopping: pd.Data
                                        "intervals on a sample whose size the data chose")
     return out.assign(**{c: math.nan for c in out if c.startswith("claim_")})
 
-
-def design_columns(spec: Spec) -> list[str]:
-    """The store column of each dimension of the design: a per-axis vector's three axes; a vector
-    drawn as one number (its axes equal) by its xx column."""
-    out: list[str] = []
-    for d in spec.dispersions:
-        if d.per_axis:
-            out += [f"{d.name}_{a}" for a in INERTIA_AXES]
-        else:
-            out.append(f"{d.name}_xx" if d.name in VECTOR_FIELDS else d.name)
-    return out

@@ -10,11 +10,10 @@ import pandas as pd
 
 from pipeline.expand.cases import run_ids
 from pipeline.expand import adaptive, stopping
-from pipeline.sim.params import VECTOR_FIELDS
+from pipeline.sim.params import stored_columns
 from pipeline.spec.load import load_spec
 from pipeline.store.inventory import study_rows, version_rows
 from pipeline.store.store import Store
-from pipeline.vocabulary import INERTIA_AXES
 
 
 def load(store: str | Path) -> pd.DataFrame:
@@ -42,17 +41,14 @@ def study(store: str | Path) -> dict[str, Any]:
 
 def case_columns(doc: dict[str, Any]) -> list[str]:
     """The columns that tell the cases apart (controller first): each swept parameter's column,
-    or the three axis columns of a swept vector such as inertia_scale."""
+    or the element columns of a swept vector such as inertia_scale."""
     names = sorted(doc.get("sweep", {}), key=lambda n: n != "controller")
-    return [c for n in names for c in ([f"{n}_{a}" for a in INERTIA_AXES] if n in VECTOR_FIELDS else [n])]
+    return [c for n in names for c in stored_columns(n)]
 
 
 def dispersed_columns(doc: dict[str, Any], runs: pd.DataFrame) -> list[str]:
-    """The run columns that dispersions draw (per-axis inertia as its three columns)."""
-    out = []
-    for name in doc.get("dispersions", {}):
-        out += [f"{name}_{a}" for a in INERTIA_AXES] if name in VECTOR_FIELDS else [name]
-    return [c for c in out if c in runs]
+    """The run columns that dispersions draw (a vector as its elements' columns)."""
+    return [c for name in doc.get("dispersions", {}) for c in stored_columns(name) if c in runs]
 
 
 def traces(store: str | Path, run_ids: list[str] | None = None) -> pd.DataFrame:

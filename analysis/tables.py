@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.design_tables import adaptive_tables, design_columns, not_a_sample, sequential_summary, stopping_table
+from analysis.design_tables import adaptive_tables, not_a_sample, sequential_summary, stopping_table
 from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
 from analysis.stats.failed_vs_passed import COLUMNS as DRIVER_COLUMNS, by_quintile, failure_drivers
@@ -19,10 +19,11 @@ from analysis.stats.summary import in_sweep_order, summary
 from analysis.stats.table1 import flight_values, notes, table1
 from analysis.stored import case_columns, dispersed_columns, load, study
 from pipeline.expand.rare_event import in_failure_set
-from pipeline.sim.params import VECTOR_FIELDS
+from pipeline.sim.params import stored_columns
+from pipeline.spec.joint import column_names
 from pipeline.spec.load import load_spec
 from pipeline.spec.study import Spec
-from pipeline.vocabulary import INERTIA_AXES, MSE_METRICS
+from pipeline.vocabulary import MSE_METRICS
 
 NUMERIC_SWEEPS = ("kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "weight",
                   "snr_db", "mass_scale")
@@ -105,7 +106,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         else pd.DataFrame(),
         failure_drivers=fail,
         quintiles=quintiles_per_case(runs, cases, fail, req),
-        sensitivity=sobol_indices(runs, cases, design_columns(spec), spec.replicates, spec.seed)
+        sensitivity=sobol_indices(runs, cases, column_names(spec.dispersions), spec.replicates, spec.seed)
         if spec.sensitivity else pd.DataFrame(),
         stopping=stops,
         **adaptive_tables(spec, runs), dispersed=dispersed,
@@ -134,14 +135,11 @@ def quintiles_per_case(runs: pd.DataFrame, case_cols: list[str], fail: pd.DataFr
 
 
 def correlated_columns(spec: Spec) -> dict[str, list[str]]:
-    """Each dispersed column's partners in the [[correlation]] copula (a per-axis vector's axes
-    named by their columns)."""
-    def cols(name: str) -> list[str]:
-        d = next(d for d in spec.dispersions if d.name == name)
-        return [f"{name}_{a}" for a in INERTIA_AXES] if d.name in VECTOR_FIELDS else [name]
+    """Each dispersed column's partners in the [[correlation]] copula (a vector's elements named
+    by their columns)."""
     out: dict[str, list[str]] = {}
     for c in spec.correlations:
         for a, b in ((c.a, c.b), (c.b, c.a)):
-            for col in cols(a):
-                out.setdefault(col, []).extend(cols(b))
+            for col in stored_columns(a):
+                out.setdefault(col, []).extend(stored_columns(b))
     return out

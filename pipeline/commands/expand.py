@@ -9,7 +9,9 @@ import pandas as pd
 from pipeline.commands import Print
 from pipeline.expand.draws import design_warnings
 from pipeline.expand.cases import cases, estimated_seconds
+from pipeline.sim.params import VECTOR_FIELDS
 from pipeline.spec.box import vertex_count
+from pipeline.spec.dispersions import Dispersion
 from pipeline.spec.load import load_spec
 from pipeline.spec.study import Spec
 from pipeline.spec.unjudged import unjudged_notes
@@ -27,8 +29,7 @@ def expand_study(spec_path: str | Path, jobs: int = 2, say: Print = print) -> pd
     with pd.option_context("display.max_rows", 200, "display.width", 160):
         say(table.to_string(index=False))
     seconds = estimated_seconds(spec)
-    dispersed = ", ".join(f"{d.name} ~ {d.dist}{dict(d.args)}{' per axis' if d.per_axis else ''}"
-                          for d in spec.dispersions) or "none"
+    dispersed = ", ".join(f"{d.name} ~ {d.dist}{dict(d.args)}{drawn_apart(d)}" for d in spec.dispersions) or "none"
     fixed = [c for c in found if not c.random]
     runs = sum(c.replicates for c in found)
     once = f", {len(fixed)} of them run once" if fixed else ""
@@ -44,6 +45,13 @@ def expand_study(spec_path: str | Path, jobs: int = 2, say: Print = print) -> pd
         + ("" if kernel_compiled() else f", after about {COMPILE_SECONDS} s to compile the simulator: no "
            f"compiled kernel of code version {CODE_VERSION} in {kernel_cache()} yet"))
     return table
+
+
+def drawn_apart(d: Dispersion) -> str:
+    """How a vector's elements are drawn: inertia per axis when asked, a campaign vector per element."""
+    if not d.per_axis:
+        return ""
+    return " per axis" if d.name in VECTOR_FIELDS else f" per element ({d.width} draws)"
 
 
 def duration(seconds: float) -> str:

@@ -193,6 +193,17 @@ def elements(name: str, value: Any) -> tuple[float, ...]:
     return tuple(v for row in value for v in row) if name == "misalignment_deg" else tuple(value)
 
 
+def from_elements(name: str, values: tuple[float, ...]) -> tuple:
+    """A vector parameter's value from its numbers in ``ELEMENTS[name]`` order: the inverse of
+    ``elements`` (misalignment_deg as 8 rows of 2)."""
+    return tuple(zip(values[0::2], values[1::2])) if name == "misalignment_deg" else tuple(values)
+
+
+def stored_columns(name: str) -> tuple[str, ...]:
+    """The store columns of a parameter: ``{name}_{element}`` per element of a vector, else its name."""
+    return tuple(f"{name}_{e}" for e in ELEMENTS[name]) if name in ELEMENTS else (name,)
+
+
 class ParamError(ValueError):
     """A parameter value that no run can use; ``name`` is the parameter at fault."""
 

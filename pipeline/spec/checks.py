@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import SpecError
-from pipeline.sim.params import ParamError, RunParams
+from pipeline.sim.params import CAMPAIGN_VECTORS, ParamError, RunParams
 from pipeline.spec.box import support_box
 from pipeline.spec.dispersions import EDGE, Dispersion, as_parameters
 from pipeline.spec.parameters import PARAMS, case_params, claims, spec_key, table_key
@@ -100,12 +100,19 @@ def check_measured(path: Path, spec: Spec) -> None:
 def check_box(path: Path, table: str, dispersions: tuple[Dispersion, ...], cases: list[dict[str, Any]]) -> None:
     """A design that cannot redraw (sensitivity, rare events, worst cases) needs a box of valid
     vehicles only: every corner of the dispersions' support box must be one (the validity rules
-    are bounds on sums of the parameters, so the corners decide)."""
-    ranges = support_box(dispersions)
+    are bounds on sums of the parameters, so the corners decide). A campaign vector's elements
+    share one range and the same rule each (params.validate), so its corners are its two ends
+    (2, not 2^8 per engine)."""
+    ranges, widths = [], []  # a range per factor of the corners, and the columns it fills
+    for d in dispersions:
+        lo_hi = support_box((d,))[0]  # every element of a dispersion has the same range
+        shared = d.name in CAMPAIGN_VECTORS
+        ranges += [lo_hi] * (1 if shared else d.width)
+        widths += [d.width] if shared else [1] * d.width
     for params in cases:  # each case's parameters
         for corner in itertools.product(*ranges):
             try:
-                RunParams(**{**params, **as_parameters(np.array(corner), dispersions)})
+                RunParams(**{**params, **as_parameters(np.repeat(corner, widths), dispersions)})
             except ParamError as err:
                 raise SpecError(path, "dispersions", f"reach an impossible vehicle at a corner of their box "
                                 f"({err}); [{table}] cannot redraw one: narrow them") from None

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import SpecError
+from pipeline.sim.params import ELEMENTS
 from pipeline.spec.box import vertex_count
 from pipeline.spec.dispersions import Dispersion
 from pipeline.spec.joint import cholesky_factor, columns
@@ -67,11 +68,15 @@ def parse_correlations(path: Path, doc: dict[str, Any], dispersions: tuple[Dispe
             raise SpecError(path, f"{key}.rho", f"must be a number in (-1, 1), got {rho!r}")
         if any({c.a, c.b} == set(params) for c in out):
             raise SpecError(path, f"{key}.params", f"{params} are correlated twice")
-        vectors = {d.name for d in dispersions if d.width == 3}
+        vectors = {d.name for d in dispersions if d.width > 1}
         for p in set(params) & vectors:
             if any(p in (c.a, c.b) for c in out):
-                raise SpecError(path, f"{key}.params", f"{p!r} is a per-axis vector correlated already; it takes "
-                                                       "one correlation (its axes' own follow from it)")
+                raise SpecError(path, f"{key}.params", f"{p!r} is a vector drawn per element, correlated already; "
+                                                       "it takes one correlation (its elements' own follow from it)")
+        if set(params) <= vectors and ELEMENTS[params[0]] != ELEMENTS[params[1]]:
+            raise SpecError(path, f"{key}.params", f"{params[0]} ({', '.join(ELEMENTS[params[0]])}) and {params[1]} "
+                                                   f"({', '.join(ELEMENTS[params[1]])}): two vectors correlate "
+                                                   "element by element, so they need the same elements")
         out.append(Correlation(params[0], params[1], float(rho)))
     if out:
         try:

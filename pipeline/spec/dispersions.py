@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy import special
 
+from pipeline.sim.params import ELEMENTS, from_elements
+
 if TYPE_CHECKING:
     from scipy import stats
 
@@ -35,7 +37,8 @@ DISTRIBUTIONS = {
 
 @dataclass(frozen=True)
 class Dispersion:
-    """A distribution of one parameter; ``per_axis`` draws the three axes of a vector apart."""
+    """A distribution of one parameter; ``per_axis`` draws the elements of a vector apart (each its
+    own column of a joint draw): inertia's three axes when asked, a campaign vector's always."""
 
     name: str
     dist: str
@@ -69,8 +72,8 @@ class Dispersion:
 
     @property
     def width(self) -> int:
-        """Uniforms per draw: 3 for a per-axis vector, else 1."""
-        return 3 if self.per_axis else 1
+        """Uniforms per draw: a vector's element count when drawn per element, else 1."""
+        return len(ELEMENTS[self.name]) if self.per_axis else 1
 
     def uniforms(self, run_seed: int, tries: int) -> np.ndarray:
         """The first ``tries`` draws' uniforms of a run (tries x width): its stream, in order, so
@@ -79,12 +82,12 @@ class Dispersion:
 
 
 def as_parameters(values: np.ndarray, dispersions: tuple[Dispersion, ...]) -> dict[str, object]:
-    """One joint draw (its columns in dispersion order) as run parameters: floats, or 3-tuples
-    for per-axis vectors."""
+    """One joint draw (its columns in dispersion order) as run parameters: floats, or a vector's
+    value for one drawn per element."""
     out: dict[str, object] = {}
     i = 0
     for d in dispersions:
         part = values[i:i + d.width]
-        out[d.name] = tuple(float(v) for v in part) if d.per_axis else float(part[0])
+        out[d.name] = from_elements(d.name, tuple(float(v) for v in part)) if d.per_axis else float(part[0])
         i += d.width
     return out

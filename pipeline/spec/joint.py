@@ -24,9 +24,9 @@ import itertools
 import numpy as np
 from scipy import special
 
+from pipeline.sim.params import stored_columns
 from pipeline.spec.dispersions import EDGE, Dispersion
 from pipeline.spec.study import Correlation
-from pipeline.vocabulary import INERTIA_AXES
 
 
 def columns(dispersions: tuple[Dispersion, ...]) -> list[tuple[str, int]]:
@@ -35,19 +35,21 @@ def columns(dispersions: tuple[Dispersion, ...]) -> list[tuple[str, int]]:
 
 
 def column_names(dispersions: tuple[Dispersion, ...]) -> list[str]:
-    """A name per column of a joint draw (a per-axis vector's axes apart, as its stored columns)."""
-    return [n for d in dispersions for n in ([f"{d.name}_{a}" for a in INERTIA_AXES] if d.per_axis else [d.name])]
+    """The store column of each column of a joint draw: a vector drawn per element as its
+    elements' columns, one drawn as one number (its elements equal) as its first element's."""
+    return [n for d in dispersions for n in stored_columns(d.name)[:d.width]]
 
 
 def correlation_matrix(dispersions: tuple[Dispersion, ...], correlations: tuple[Correlation, ...]) -> np.ndarray:
-    """The normal scores' correlation over the draw's columns. Two scalars: rho. Two per-axis
-    vectors: rho between matching axes. A per-axis vector and a scalar: rho between each axis and
-    the scalar, and rho^2 between the axes (one common factor, as one physical cause would give)."""
+    """The normal scores' correlation over the draw's columns. Two scalars: rho. Two vectors drawn
+    per element (of the same elements, ``designs.parse_correlations``): rho between matching
+    elements. Such a vector and a scalar: rho between each element and the scalar, and rho^2
+    between the elements (one common factor, as one physical cause would give)."""
     cols = columns(dispersions)
     width = {d.name: d.width for d in dispersions}
     C = np.eye(len(cols))
     for c in correlations:
-        vector = [n for n in (c.a, c.b) if width[n] == 3]
+        vector = [n for n in (c.a, c.b) if width[n] > 1]
         for i, (na, ia) in enumerate(cols):
             for j, (nb, ib) in enumerate(cols):
                 if (na, nb) in ((c.a, c.b), (c.b, c.a)) and (len(vector) != 2 or ia == ib):

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import SpecError
-from pipeline.sim.params import CAMPAIGN_VECTORS, ELEMENTS, MATRIX_FIELDS, VECTOR_FIELDS, parameter_fields
+from pipeline.sim.params import CAMPAIGN_VECTORS, ELEMENTS, MATRIX_FIELDS, parameter_fields
 from pipeline.spec.dispersions import DISTRIBUTIONS, Dispersion
 from pipeline.spec.keys import suggest
 
@@ -62,18 +62,15 @@ def check_type(path: Path, key: str, name: str, value: Any) -> Any:
             raise SpecError(path, key, "must be a number, got nan")
         return float(v)
 
-    if name in VECTOR_FIELDS:
-        if isinstance(value, list):
-            if len(value) != 3:
-                raise SpecError(path, key, f"must be one number or a list of 3, got {len(value)} items")
-            return tuple(number(v) for v in value)
-        return number(value)
     if name == "misalignment_deg":
-        if not (isinstance(value, list) and len(value) == 8 and all(
-                isinstance(r, list) and len(r) == 2 for r in value)):
-            return number(value)  # one angle for every element, or a SpecError naming the key
+        if not isinstance(value, list):
+            return number(value)  # one angle for every element
+        if not (len(value) == 8 and all(isinstance(r, list) and len(r) == 2 for r in value)):
+            lengths = [len(r) if isinstance(r, list) else 1 for r in value]
+            raise SpecError(path, key, f"must be one angle or 8 rows of 2 angles (about body x, then y), got "
+                                       f"{len(value)} rows of lengths {lengths}")
         return tuple(tuple(number(v) for v in row) for row in value)
-    if name in CAMPAIGN_VECTORS:
+    if name in ELEMENTS:
         n = len(ELEMENTS[name])
         if isinstance(value, list):
             if len(value) != n:
@@ -165,11 +162,15 @@ def parse_dispersion(path: Path, name: str, table: Any) -> Dispersion:
         raise SpecError(path, f"{key}.std", f"must be > 0, got {a['std']}")
     if "low" in a and a["low"] >= a["high"]:
         raise SpecError(path, f"{key}.low", f"must be below high = {a['high']}, got {a['low']}")
-    per_axis = table.get("per_axis", False)
+    per_axis = table.get("per_axis", name in CAMPAIGN_VECTORS)
     if not isinstance(per_axis, bool):
         raise SpecError(path, f"{key}.per_axis", f"must be true or false, got {per_axis!r}")
-    if per_axis and name not in VECTOR_FIELDS:
-        raise SpecError(path, f"{key}.per_axis", f"only a per-axis parameter ({', '.join(VECTOR_FIELDS)}) has axes")
+    if per_axis and name not in ELEMENTS:
+        raise SpecError(path, f"{key}.per_axis", f"only a vector parameter ({', '.join(ELEMENTS)}) has elements")
+    if not per_axis and name in CAMPAIGN_VECTORS:
+        raise SpecError(path, f"{key}.per_axis", f"must be true: {name} draws each of its "
+                                                 f"{len(ELEMENTS[name])} elements apart (only inertia takes one "
+                                                 "draw for all its axes)")
     return Dispersion(name, dist, tuple(args), per_axis)
 
 

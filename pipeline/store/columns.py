@@ -14,7 +14,7 @@ from typing import Any
 
 import pyarrow as pa
 
-from pipeline.sim.params import ELEMENTS, MATRIX_FIELDS, RunParams
+from pipeline.sim.params import ELEMENTS, MATRIX_FIELDS, RunParams, stored_columns
 from pipeline.vocabulary import METRICS
 
 IDENTITY = [("run_id", pa.string()), ("case_id", pa.string()), ("replicate", pa.int64()),
@@ -30,7 +30,7 @@ def parameter_columns() -> list[tuple[str, pa.DataType]]:
         if f.name == "seed":
             continue
         if f.name in ELEMENTS:
-            cols += [(f"{f.name}_{e}", pa.float64()) for e in ELEMENTS[f.name]]
+            cols += [(c, pa.float64()) for c in stored_columns(f.name)]
         elif isinstance(f.default, bool):
             cols.append((f.name, pa.bool_()))
         elif isinstance(f.default, str) or f.name in MATRIX_FIELDS:

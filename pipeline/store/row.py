@@ -12,7 +12,7 @@ from dataclasses import fields
 from typing import TYPE_CHECKING, Any
 
 from pipeline.expand.run import Run
-from pipeline.sim.params import ELEMENTS, MATRIX_FIELDS, RunParams, elements
+from pipeline.sim.params import ELEMENTS, MATRIX_FIELDS, RunParams, elements, stored_columns
 from pipeline.version import CODE_VERSION
 from pipeline.vocabulary import METRICS
 
@@ -38,8 +38,8 @@ def parameter_values(params: RunParams | None) -> dict[str, Any]:
 
 
 def element_columns(name: str, values: tuple) -> dict[str, Any]:
-    """The columns of a vector parameter's elements (``ELEMENTS[name]``): ``{name}_{element}``."""
-    return {f"{name}_{e}": v for e, v in zip(ELEMENTS[name], values)}
+    """The columns of a vector parameter's elements (``ELEMENTS[name]`` order), by ``stored_columns``."""
+    return dict(zip(stored_columns(name), values))
 
 
 def refused_columns(case_params: RunParams, drawn: dict[str, Any]) -> dict[str, Any]:
@@ -47,8 +47,8 @@ def refused_columns(case_params: RunParams, drawn: dict[str, Any]) -> dict[str, 
     the values drawn (None where unknown) in the dispersed parameters' columns."""
     out = parameter_values(case_params)
     for name, value in drawn.items():
-        if name in ELEMENTS:
-            values = value if isinstance(value, tuple) else (value,) * len(ELEMENTS[name])
+        if name in ELEMENTS:  # a draw of every element, one for all, or None (unknown)
+            values = elements(name, value) if isinstance(value, tuple) else (value,) * len(ELEMENTS[name])
             out.update(element_columns(name, values))
         else:
             out[name] = value

@@ -109,9 +109,9 @@ def test_a_vector_drawn_per_element_names_store_columns_for_the_designs(tmp_path
 
 def test_two_vectors_of_the_same_axes_correlate_axis_by_axis(tmp_path):
     spec = spec_of(tmp_path, '[study]\nname = "x"\nreplicates = 2\n[dispersions]\n'
-                          'position_bias_m = { dist = "normal", mean = 0.0, std = 0.05 }\n'
-                          'position_error_m = { dist = "normal", mean = 0.0, std = 0.5 }\n'
-                          '[[correlation]]\nparams = ["position_bias_m", "position_error_m"]\nrho = 0.6\n')
+                   'position_bias_m = { dist = "normal", mean = 0.0, std = 0.05 }\n'
+                   'position_error_m = { dist = "normal", mean = 0.0, std = 0.5 }\n'
+                   '[[correlation]]\nparams = ["position_bias_m", "position_error_m"]\nrho = 0.6\n')
     expected = np.block([[np.eye(3), 0.6 * np.eye(3)], [0.6 * np.eye(3), np.eye(3)]])
     np.testing.assert_array_equal(correlation_matrix(spec.dispersions, spec.correlations), expected)
 
@@ -120,9 +120,9 @@ def test_a_support_box_of_many_engine_elements_is_checked_at_its_ends_only(tmp_p
     """27 columns (8 thrusts, 16 angles, 3 offsets) would be 2^27 corners; their rules are per
     element, so a [sensitivity] study over them loads at once."""
     spec = spec_of(tmp_path, '[study]\nname = "x"\n[sensitivity]\nmethod = "sobol"\nn = 8\n[dispersions]\n'
-                          'thrust_scale = { dist = "uniform", low = 0.95, high = 1.05 }\n'
-                          'misalignment_deg = { dist = "uniform", low = -0.5, high = 0.5 }\n'
-                          'cg_offset_m = { dist = "uniform", low = -0.02, high = 0.02 }\n')
+                   'thrust_scale = { dist = "uniform", low = 0.95, high = 1.05 }\n'
+                   'misalignment_deg = { dist = "uniform", low = -0.5, high = 0.5 }\n'
+                   'cg_offset_m = { dist = "uniform", low = -0.02, high = 0.02 }\n')
     assert len(column_names(spec.dispersions)) == 27
     assert len(list(expand(spec))) == 8 * (27 + 2)
 

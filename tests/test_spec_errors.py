@@ -90,7 +90,8 @@ BAD = [
      "dispersions.mass_scale.per_axis", "vector"),
     (HEAD + "[dispersions]\nthrust_scale = { dist = 'uniform', low = 0.9, high = 1.1 }\n"
      "cg_offset_m = { dist = 'uniform', low = -0.02, high = 0.02 }\n"
-     "[[correlation]]\nparams = ['thrust_scale', 'cg_offset_m']\nrho = 0.5\n", "correlation[0].params", "same elements"),
+     "[[correlation]]\nparams = ['thrust_scale', 'cg_offset_m']\nrho = 0.5\n",
+     "correlation[0].params", "same elements"),
 ]
 
 

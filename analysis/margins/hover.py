@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.margins.effectiveness import effectiveness
 from pipeline.sim.engines import EngineSet, msl_engines
 
 
@@ -42,10 +43,8 @@ def engines(p: dict) -> EngineSet:
 
 def cant_force(p: dict) -> tuple[float, float]:
     """(k_roll, k_pitch): the body force along -y per unit roll moment and along x per unit pitch
-    moment that the allocated thrusts make (N per N m); 0.206 per metre for the `msl` engines."""
-    e = engines(p)
-    per_command = e.directions.T @ e.allocation_pinv()  # body force per (u1, M1, M2, M3)
-    return float(-per_command[1, 1]), float(per_command[0, 2])
+    moment commanded that the flown engines make (N per N m); 0.206 per metre for the `msl` engines."""
+    return effectiveness(p, engines(p)).cant
 
 
 def is_linear(p: dict) -> bool:
@@ -56,11 +55,12 @@ def is_linear(p: dict) -> bool:
 def lateral_plant(p: dict, axis: str) -> LateralPlant:
     """The x (with pitch) or y (with roll) axis of a run about hover, from its stored columns."""
     inertia = "yy" if axis == "x" else "xx"
-    k = cant_force(p)[1 if axis == "x" else 0]
+    eff = effectiveness(p, engines(p))
+    k = eff.cant[1 if axis == "x" else 0]
     g, m_ratio = p["gravity_m_s2"], p["mass_scale"]  # m_true / m_nom
     j_nom = p[f"inertia_kg_m2_{inertia}"]
     return LateralPlant(
-        attitude_gain=1.0 / p[f"inertia_scale_{inertia}"],
+        attitude_gain=eff.moments[1 if axis == "x" else 0] / p[f"inertia_scale_{inertia}"],
         gravity=g,
         cant=k * j_nom / (p["mass_kg"] * m_ratio),
         tilt_per_accel=1.0 / g if is_linear(p) else 1.0 / (m_ratio * g),

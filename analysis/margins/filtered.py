@@ -17,7 +17,9 @@ import math
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from analysis.margins.hover import LateralPlant, lateral_plant
+from analysis.margins.actuation import NONE, Actuation, run_actuation, sampled
+from analysis.margins.effectiveness import effectiveness
+from analysis.margins.hover import LateralPlant, engines, lateral_plant
 from analysis.margins.loops import Loop, double_integrator, sampled_lateral, with_integral
 from analysis.margins.loops import lateral as raw_lateral
 
@@ -71,71 +73,85 @@ def nominal_variances(p: dict) -> tuple[float, float, float, float]:
     return tuple(out)
 
 
-def attitude(gain: float, kp: float, kd: float, T: float, Kf: np.ndarray) -> Loop:
+def attitude(gain: float, kp: float, kd: float, T: float, Kf: np.ndarray, act: Actuation = NONE) -> Loop:
     """Angle and rate of gain / s^2 under PD on the filtered (angle, rate), the filter's input
     the commanded angular acceleration; state (x, x^). Exact sensors give the raw loop."""
-    return axis(gain, kp, kd, T, T, Kf)
+    return axis(gain, kp, kd, T, T, Kf, act=act)
 
 
 def vertical(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, Kf: np.ndarray,
-             ki: float = 0.0) -> Loop:
+             ki: float = 0.0, act: Actuation = NONE) -> Loop:
     """Altitude under PD (PID) at T_outer on the estimate of a filter at T_inner, the filter's
     input the held command; state (z, w, z^, w^[, I]). Exact sensors give the raw loop."""
-    return axis(gain, kp, kd, T_inner, T_outer, Kf, ki)
+    return axis(gain, kp, kd, T_inner, T_outer, Kf, ki, act)
 
 
 def axis(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, Kf: np.ndarray,
-         ki: float = 0.0) -> Loop:
+         ki: float = 0.0, act: Actuation = NONE) -> Loop:
     """A value and its rate, gain / s^2, under PD (PID) at T_outer on the estimate of a filter at
     T_inner whose input is the command held over the outer period; lifted exactly to T_outer.
 
     Broken at the command, which the plant and the filter both get: scaling the loop is then
     scaling the controller's gains, the test MODEL.md sets the margins (the lateral loops break
     at their tilt command, which reaches both the attitude loop and its filter, alike). The
-    filter's modes nearly cancel in the transfer (``Loop.cancelling``).
+    filter's modes nearly cancel in the transfer (``Loop.cancelling``). Behind a lag and delay
+    ``act`` the plant's input lags and waits; the filter, which knows nothing of them, predicts
+    with the command as it leaves the controller.
     """
     if exact(Kf):
-        return double_integrator(gain, kp, kd, T_outer, ki)
+        return double_integrator(gain, kp, kd, T_outer, ki, act)
     F, G, _ = white_acceleration(T_inner, 0.0)
     I = np.eye(2)
-    M = np.block([[F, np.zeros((2, 2))], [Kf @ F, (I - Kf) @ F]])  # (x, x^) over one filter period
-    N = np.vstack([gain * G, Kf @ (gain * G) + (I - Kf) @ G])  # the command: the plant's and the filter's
+    if act.none:
+        M = np.block([[F, np.zeros((2, 2))], [Kf @ F, (I - Kf) @ F]])  # (x, x^) over one filter period
+        N = np.vstack([gain * G, Kf @ (gain * G) + (I - Kf) @ G])  # the command: the plant's and the filter's
+    else:  # (x, lag and past commands, x^): the filter measures the plant's first two states
+        Ap, Bp = sampled(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [gain]]), T_inner, act)
+        n = len(Ap)
+        M = np.block([[Ap, np.zeros((n, 2))], [Kf @ Ap[:2], (I - Kf) @ F]])
+        N = np.vstack([Bp, Kf @ Bp[:2] + (I - Kf) @ G])
     n = int(round(T_outer / T_inner))
     A2 = np.linalg.matrix_power(M, n)
     B2 = sum(np.linalg.matrix_power(M, j) @ N for j in range(n))
-    K = np.array([[0.0, 0.0, kp, kd]])
+    K = np.zeros((1, len(M)))
+    K[0, -2:] = kp, kd
     if ki > 0:
-        return with_integral(A2, B2, K, ki, T_outer, index=2, cancelling=True)
+        return with_integral(A2, B2, K, ki, T_outer, index=len(M) - 2, cancelling=True)
     return Loop(A2, B2, K, T_outer, cancelling=True)
 
 
 def lateral(plant: LateralPlant, kp_att: float, kd_att: float, kp_xy: float, kd_xy: float, T_inner: float,
-            T_outer: float, Kf_position: np.ndarray, Kf_angle: np.ndarray, ki_xy: float = 0.0) -> Loop:
+            T_outer: float, Kf_position: np.ndarray, Kf_angle: np.ndarray, ki_xy: float = 0.0,
+            act: Actuation = NONE) -> Loop:
     """Lateral position at T_outer on its filtered estimate, in series with the attitude loop on
     its own filtered estimate at T_inner; the position filter's input is u1 / m_nom times the
-    estimated tilt (it knows nothing of the canted engines' force). State (x, v, angle, rate, x^,
-    v^, angle^, rate^[, I]), lifted as ``loops.lateral``; an estimate of exact sensors is its
-    state, and leaves the loop (all of them: the raw loop). Its lifted transfer has nearly
-    cancelling pole-zero pairs (``Loop.cancelling``)."""
+    estimated tilt (it knows nothing of the canted engines' force, nor of a lag or delay). State
+    (x, v, angle, rate, [lag and past commands,] x^, v^, angle^, rate^[, I]), lifted as
+    ``loops.lateral``; an estimate of exact sensors is its state, and leaves the loop (all of
+    them: the raw loop). Its lifted transfer has nearly cancelling pole-zero pairs (``Loop.cancelling``)."""
     if exact(Kf_position) and exact(Kf_angle):
-        return raw_lateral(plant, kp_att, kd_att, kp_xy, kd_xy, T_inner, T_outer, ki_xy)
-    Ad, Bd = sampled_lateral(plant, T_inner)
+        return raw_lateral(plant, kp_att, kd_att, kp_xy, kd_xy, T_inner, T_outer, ki_xy, act)
+    Ad, Bd = sampled_lateral(plant, T_inner, act)
+    P = len(Ad)  # the physical states; the estimates follow
     F, G, _ = white_acceleration(T_inner, 0.0)
     I = np.eye(2)
-    alpha = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -kp_att, -kd_att]])  # commanded alpha, less kp theta_d
-    phys = np.hstack([Ad, np.zeros((4, 4))]) + Bd @ alpha
-    M = np.zeros((8, 8))
-    M[0:4] = phys
-    M[4:6] = (Kf_position @ phys[0:2]) + np.hstack([np.zeros((2, 4)), (I - Kf_position) @ F, np.zeros((2, 2))])
-    M[4:6, 6:7] += (I - Kf_position) @ G * plant.filter_accel
-    M[6:8] = (Kf_angle @ phys[2:4]) + np.hstack([np.zeros((2, 6)), (I - Kf_angle) @ F]) + (I - Kf_angle) @ G @ alpha
-    N = np.zeros((8, 1))
-    N[0:4] = Bd * kp_att
-    N[4:6] = Kf_position @ N[0:2]
-    N[6:8] = Kf_angle @ N[2:4] + (I - Kf_angle) @ G * kp_att
+    alpha = np.zeros((1, P + 4))
+    alpha[0, P + 2:] = -kp_att, -kd_att  # commanded alpha, less kp theta_d
+    phys = np.hstack([Ad, np.zeros((P, 4))]) + Bd @ alpha
+    M = np.zeros((P + 4, P + 4))
+    M[0:P] = phys
+    M[P:P + 2] = (Kf_position @ phys[0:2]) + np.hstack([np.zeros((2, P)), (I - Kf_position) @ F, np.zeros((2, 2))])
+    M[P:P + 2, P + 2:P + 3] += (I - Kf_position) @ G * plant.filter_accel
+    M[P + 2:P + 4] = ((Kf_angle @ phys[2:4]) + np.hstack([np.zeros((2, P + 2)), (I - Kf_angle) @ F])
+                      + (I - Kf_angle) @ G @ alpha)
+    N = np.zeros((P + 4, 1))
+    N[0:P] = Bd * kp_att
+    N[P:P + 2] = Kf_position @ N[0:2]
+    N[P + 2:P + 4] = Kf_angle @ N[2:4] + (I - Kf_angle) @ G * kp_att
     tilt = plant.tilt_per_accel
-    K = np.array([[0.0, 0.0, 0.0, 0.0, kp_xy * tilt, kd_xy * tilt, 0.0, 0.0]])
-    M, N, K, index = without_copies(M, N, K, [exact(Kf_position), exact(Kf_angle)])
+    K = np.zeros((1, P + 4))
+    K[0, P:P + 2] = kp_xy * tilt, kd_xy * tilt
+    M, N, K, index = without_copies(M, N, K, [exact(Kf_position), exact(Kf_angle)], P)
     n = int(round(T_outer / T_inner))
     A2 = np.linalg.matrix_power(M, n)
     B2 = sum(np.linalg.matrix_power(M, j) @ N for j in range(n))
@@ -149,35 +165,38 @@ def exact(Kf: np.ndarray) -> bool:
     return bool(np.array_equal(Kf, np.eye(2)))
 
 
-def without_copies(M: np.ndarray, N: np.ndarray, K: np.ndarray, copies: list[bool]
+def without_copies(M: np.ndarray, N: np.ndarray, K: np.ndarray, copies: list[bool], P: int
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """The lateral model without the estimates that are copies of their states (position pair
-    first, angle pair second): each reads its state instead, so the loop keeps no mode that the
-    margins' polynomials would see as a cancelling pole and zero at the origin. Also returns
-    where the position estimate went (the integral's state)."""
-    keep = [0, 1, 2, 3] + [i for pair, copy in zip(((4, 5), (6, 7)), copies) if not copy for i in pair]
-    T = np.zeros((8, len(keep)))
+    first, angle pair second, after the P physical states): each reads its state instead, so the
+    loop keeps no mode that the margins' polynomials would see as a cancelling pole and zero at the
+    origin. Also returns where the position estimate went (the integral's state)."""
+    pairs = ((P, P + 1), (P + 2, P + 3))
+    keep = list(range(P)) + [i for pair, copy in zip(pairs, copies) if not copy for i in pair]
+    T = np.zeros((P + 4, len(keep)))
     T[keep, range(len(keep))] = 1.0
-    for (est, state), copy in zip((((4, 5), (0, 1)), ((6, 7), (2, 3))), copies):
+    for (est, state), copy in zip(((pairs[0], (0, 1)), (pairs[1], (2, 3))), copies):
         if copy:
             T[list(est), list(state)] = 1.0
-    return M[keep] @ T, N[keep], K @ T, 0 if copies[0] else 4
+    return M[keep] @ T, N[keep], K @ T, 0 if copies[0] else P
 
 
 def filtered_loops(p: dict) -> dict[str, Loop]:
     """The six loops of a run that flies the filter, from its stored columns."""
-    j_ratio = [1.0 / p["inertia_scale_xx"], 1.0 / p["inertia_scale_yy"], 1.0 / p["inertia_scale_zz"]]
-    m_ratio = 1.0 / p["mass_scale"]
+    eff = effectiveness(p, engines(p))
+    act = run_actuation(p)
+    j_ratio = [m / p[f"inertia_scale_{a}"] for m, a in zip(eff.moments, ("xx", "yy", "zz"))]
+    m_ratio = eff.axial / p["mass_scale"]
     T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]
     r_pos, r_vel, r_ang, r_rate = nominal_variances(p)
     K_pos = steady_gain(T_att, p["kalman_accel_m_s2"], r_pos, r_vel)
     K_ang = steady_gain(T_att, p["kalman_ang_accel_rad_s2"], r_ang, r_rate)
     ki_xy, ki_z = p.get("ki_xy", 0.0), p.get("ki_z", 0.0)
     return {
-        "roll": attitude(j_ratio[0], p["kp_att"], p["kd_att"], T_att, K_ang),
-        "pitch": attitude(j_ratio[1], p["kp_att"], p["kd_att"], T_att, K_ang),
-        "yaw": attitude(j_ratio[2], p["kp_yaw"], p["kd_yaw"], T_att, K_ang),
-        "z": vertical(m_ratio, p["kp_z"], p["kd_z"], T_att, T_pos, K_pos, ki_z),
+        "roll": attitude(j_ratio[0], p["kp_att"], p["kd_att"], T_att, K_ang, act),
+        "pitch": attitude(j_ratio[1], p["kp_att"], p["kd_att"], T_att, K_ang, act),
+        "yaw": attitude(j_ratio[2], p["kp_yaw"], p["kd_yaw"], T_att, K_ang, act),
+        "z": vertical(m_ratio, p["kp_z"], p["kd_z"], T_att, T_pos, K_pos, ki_z, act),
         **{axis: lateral(lateral_plant(p, axis), p["kp_att"], p["kd_att"], p["kp_xy"], p["kd_xy"], T_att, T_pos,
-                         K_pos, K_ang, ki_xy) for axis in ("x", "y")},
+                         K_pos, K_ang, ki_xy, act) for axis in ("x", "y")},
     }

@@ -26,7 +26,7 @@ class LateralPlant:
     """One lateral axis about hover (x with pitch, y with roll, the sign of roll turned so that
     both read alike), per unit of what its controller commands."""
 
-    attitude_gain: float  # angular acceleration per unit commanded: J_nom / J_true
+    attitude_gain: float  # angular acceleration per unit commanded: E J_nom / J_true (effectiveness.py)
     gravity: float  # lateral acceleration per radian of tilt: the trim thrust is m_true g
     cant: float  # lateral acceleration per unit commanded angular acceleration: k J_nom / m_true
     tilt_per_accel: float  # commanded tilt per unit commanded acceleration (rad s^2 / m)

@@ -62,3 +62,32 @@ def msl_engines(
         [-np.sin(c) * np.cos(pair_az), -np.sin(c) * np.sin(pair_az), np.full(N_ENGINES, np.cos(c))]
     )
     return EngineSet(positions, directions)
+
+
+def misaligned(directions: np.ndarray, misalignment_deg: np.ndarray) -> np.ndarray:
+    """The flown directions (MODEL.md, Campaign dispersions): engine i's d_i turned by eps_i1 about
+    body x, then eps_i2 about body y, d_i' = Ry(eps_i2) Rx(eps_i1) d_i (8 x 2 angles in degrees)."""
+    out = np.empty_like(directions)
+    for i, (a, b) in enumerate(np.deg2rad(np.asarray(misalignment_deg, dtype=float))):
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
+        ry = np.array([[np.cos(b), 0.0, np.sin(b)], [0.0, 1.0, 0.0], [-np.sin(b), 0.0, np.cos(b)]])
+        out[i] = ry @ (rx @ directions[i])
+    return out
+
+
+def flown_geometry(engines: EngineSet, cg_offset_m: np.ndarray,
+                   misalignment_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The flown vehicle's force directions and torque per newton about its true centre of mass:
+    (p_i - cg_offset) x d_i' with d_i' the misaligned directions. The allocation keeps the nominal
+    geometry; at zero offset and misalignment these are the nominal rows, bit for bit."""
+    directions = misaligned(engines.directions, misalignment_deg)
+    return directions, np.cross(engines.positions - np.asarray(cg_offset_m, dtype=float), directions)
+
+
+def aware_pinv(engines: EngineSet, out: int) -> np.ndarray:
+    """The allocation that knows engine ``out`` has failed (MODEL.md, Campaign dispersions): the
+    pseudo-inverse of the seven remaining columns of B, the failed engine's row zero (8 x 4)."""
+    keep = [i for i in range(N_ENGINES) if i != out]
+    pinv = np.zeros((N_ENGINES, 4))
+    pinv[keep] = np.linalg.pinv(engines.allocation_matrix()[:, keep])
+    return pinv

@@ -9,12 +9,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pipeline.sim.codes import CONTROLLER_KINDS, DIVERGENCE_CAUSES, STATUS_OK, TRACE_COLUMNS, TRAJECTORY_KINDS
-from pipeline.sim.engines import N_ENGINES, EngineSet, msl_engines
+from pipeline.sim.engines import N_ENGINES, EngineSet, aware_pinv, flown_geometry, msl_engines
 from pipeline.sim.kernel import fly
 from pipeline.sim.lanes import W
-from pipeline.sim.layouts import (ESTIMATOR_ON, ESTIMATOR_SIZE, MEASUREMENT_SIZE, N_SENSOR_GROUPS, PROCESS_ABSOLUTE,
+from pipeline.sim.layouts import (ACTUATOR_SIZE, DELAY_STEPS, ENGINE_OUT, ESTIMATOR_ON, ESTIMATOR_SIZE, FAIL_STEP,
+                                  FUEL_ON, LAG_TAU, MEASUREMENT_SIZE, N_SENSOR_GROUPS, PROCESS_ABSOLUTE,
                                   PROCESS_GROUPS, PROCESS_ON, PROCESS_RELATIVE, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR,
-                                  STATUS_CODE, TRACE_SIZE, Batch, Body, Gains, Limits, Timing)
+                                  STATUS_CODE, THRUST_SCALE, TRACE_SIZE, Batch, Body, Gains, Limits, Timing)
 from pipeline.sim.params import ParamError, RunParams
 from pipeline.vocabulary import KERNEL_OUTPUTS
 
@@ -86,6 +87,8 @@ def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
     of every attitude update (updates x 12), then the thrusters' (updates x 8); then, for process
     noise, the kernel draws 9 normals per step from the same generator, a block per update."""
     engines = engine_set(p)
+    pinv = engines.allocation_pinv()  # the controllers' nominal allocation; the flown geometry apart
+    directions, arms = flown_geometry(engines, np.array(p.cg_offset_m), np.array(p.misalignment_deg))
     n_updates = -(-t.n_steps // t.steps_per_attitude)
     rng = np.random.default_rng(p.seed)
     relative, absolute = noise_levels(p)
@@ -103,11 +106,26 @@ def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
         limits=np.array(Limits(thrust_min=p.thrust_min_n, thrust_max=p.thrust_max_n,
                                cos_tilt_limit=math.cos(math.radians(p.tilt_limit_deg)),
                                error_limit=p.error_limit_m, exhaust_velocity=p.isp_s * G0), dtype=float),
-        pinv=engines.allocation_pinv(), directions=engines.directions, arms=engines.torque_arms,
+        pinv=pinv, directions=directions, arms=arms,
         noise_relative=relative, noise_absolute=absolute,
         sensor_z=rng.standard_normal((n_updates, MEASUREMENT_SIZE)),
         thrust_z=rng.standard_normal((n_updates, N_ENGINES)),
-        process=process, rng=rng, estimator=estimator_row(p))
+        process=process, rng=rng, estimator=estimator_row(p),
+        pinv_out=aware_pinv(engines, p.engine_out) if p.allocation == "aware" and p.engine_out >= 0 else pinv,
+        actuators=actuator_row(p, t))
+
+
+def actuator_row(p: RunParams, t: Timing) -> np.ndarray:
+    """A run's row of ``Batch.actuators``: thrust scales, the failed engine and its step (the run's
+    step count when none fails), the delay in dynamics steps (nearest), the lag and fuel depletion."""
+    row = np.zeros(ACTUATOR_SIZE)
+    row[THRUST_SCALE:THRUST_SCALE + N_ENGINES] = p.thrust_scale
+    row[ENGINE_OUT] = p.engine_out
+    row[FAIL_STEP] = min(round(p.engine_out_s * p.dynamics_hz), t.n_steps) if p.engine_out >= 0 else t.n_steps
+    row[DELAY_STEPS] = round(p.actuator_delay_s * p.dynamics_hz)
+    row[LAG_TAU] = p.actuator_tau_s
+    row[FUEL_ON] = float(p.fuel_depletion)
+    return row
 
 
 def estimator_row(p: RunParams) -> np.ndarray:

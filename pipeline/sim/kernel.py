@@ -9,9 +9,12 @@ lane's controller on its own. A run's numbers are those it gets flown alone.
 At an attitude update (``control``): the sensors measure the state
 (``sensors``), the Kalman filter folds the measurement in (``estimator``), the
 cascade controllers command a thrust and moments (``controllers``), the
-allocation and the thrusters turn them into realised thrusts and the wrench
-held until the next update (``allocation``, ``thrusters``). At every dynamics
-step (``lane_steps``): RK4 (``dynamics``), process noise (``process_noise``),
+allocation and the thrusters turn them into realised thrusts (``allocation``,
+``thrusters``), which the engines deliver at their events (``actuators``: thrust
+scale, engine-out, transport delay), setting the wrench held until the next.
+At every dynamics step (``lane_steps``): with a lag or fuel depletion in the
+batch, the engines' lag (``actuators``) and the fuel burn (``fuel``); RK4
+(``dynamics``), process noise (``process_noise``),
 the desired position (``trajectories``), the divergence checks
 (``divergence``) and the running metrics (``metrics``); a trace row
 (``trace``) every ``steps_per_trace`` steps.
@@ -21,7 +24,7 @@ Timing (MODEL.md): at step k the attitude loop updates when k is a multiple of
 ``steps_per_position``; both read the one measurement drawn at that instant
 (with ``estimator = "kalman"``, the filter's estimate after it folds that
 measurement in), and their outputs are held until the next update. The engine wrench is
-computed only when the thrusts change.
+computed only when the thrusts change (at the engines' events), except with a lag.
 """
 
 from __future__ import annotations
@@ -32,20 +35,24 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim import lanes as ln
+from pipeline.sim.actuators import (arrived, deliver, engine_thrusts, engines_change, lagged_wrench, next_change,
+                                    start_engines)
 from pipeline.sim.controllers import attitude_loop, position_loop
 from pipeline.sim.divergence import divergence_code, state_finite
 from pipeline.sim.dynamics import STATE_SIZE, rk4_lane
 from pipeline.sim.engines import N_ENGINES
 from pipeline.sim.estimator import SIZE as FILTER_SIZE
 from pipeline.sim.estimator import filter_measurement, set_inputs
+from pipeline.sim.fuel import burn_fuel, start_fuel
 from pipeline.sim.lanes import W
-from pipeline.sim.layouts import (DESIRED_POSITION, ESTIMATOR_ON, GRAVITY, JXX, JYY, JZZ, MASS, MEASUREMENT_SIZE, N_OUTPUTS,
-                                  PROCESS_ON, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR, REFERENCE_SIZE, THRUST_NOISE,
-                                  Batch, Limits, Timing, as_body, as_gains, as_limits)
+from pipeline.sim.layouts import (DESIRED_POSITION, ESTIMATOR_ON, EXHAUST_VELOCITY, FAIL_STEP, FUEL_ON, GRAVITY, JXX, JYY,
+                                  JZZ, LAG_TAU, MASS, MEASUREMENT_SIZE, N_OUTPUTS, PROCESS_ON, PROCESS_SIZE, Q_ACCEL,
+                                  Q_ANGULAR, REFERENCE_SIZE, THRUST_NOISE, Batch, Limits, Timing, as_body, as_gains,
+                                  as_limits)
 from pipeline.sim.metrics import accumulate, lane_metrics, oscillation
 from pipeline.sim.process_noise import perturbed
 from pipeline.sim.sensors import measure, measurement_variances
-from pipeline.sim.thrusters import hold_wrench, realised_thrusts
+from pipeline.sim.thrusters import realised_thrusts
 from pipeline.sim.trace import record_trace
 from pipeline.sim.trajectories import advance_desired, circle_form, desired
 
@@ -83,10 +90,10 @@ def lane_state(A: np.ndarray, l: int, y: np.ndarray) -> np.ndarray:
 @njit(cache=True)
 def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int, y: np.ndarray,
             meas: np.ndarray, ref: np.ndarray, u1: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray,
-            thrusts: np.ndarray, integral: np.ndarray, filters: np.ndarray) -> bool:
+            commands: np.ndarray, integral: np.ndarray, filters: np.ndarray) -> bool:
     """One attitude update of lane l (the position loop first when it is due): measure (and
-    filter), control, allocate, set the held wrench and re-anchor the desired circle's phase;
-    True if saturated."""
+    filter), control, allocate (from an engine's failure on, with ``Batch.pinv_out``) into the
+    update's row of ``commands`` and re-anchor the desired circle's phase; True if saturated."""
     t = k * timing.dt
     measure(lane_state(A, l, y), b.noise_relative[l], b.noise_absolute[l], b.sensor_z[l, update], meas)
     kalman = b.estimator[l, ESTIMATOR_ON] > 0.0
@@ -104,19 +111,20 @@ def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int
     moments = attitude_loop(b.controller[l], meas, Rd[l], eta_d[l], model, gains)
     if kalman:
         set_inputs(filters[l], u1[l], moments, model.mass, model.gravity, b.model[l, JXX:JZZ + 1])
-    saturated = realised_thrusts(u1[l], moments, b.pinv[l], as_limits(b.limits[l]),
+    pinv = b.pinv_out[l] if k >= b.actuators[l, FAIL_STEP] else b.pinv[l]
+    saturated = realised_thrusts(u1[l], moments, pinv, as_limits(b.limits[l]),
                                  b.noise_relative[l, THRUST_NOISE], b.noise_absolute[l, THRUST_NOISE],
-                                 b.thrust_z[l, update], thrusts[l])
-    hold_wrench(A, l, thrusts[l], b.directions[l], b.arms[l])
+                                 b.thrust_z[l, update], commands[l, update])
     rate = circle_form(b.trajectory[l], b.trajectory_params[l])[1]
     A[ln.COS * W + l] = math.cos(rate * t)
     A[ln.SIN * W + l] = math.sin(rate * t)
     return saturated
 
 
-def lane_steps(perturb: bool):
-    """The loop of dynamics steps over the lanes, with or without process noise: the flag is a
-    constant of each compiled loop, so the batches without noise pay nothing for it."""
+def lane_steps(perturb: bool, engines: bool):
+    """The loop of dynamics steps over the lanes, with or without process noise, with or without
+    the per-step engines (a lag) and fuel burn: each flag is a constant of its compiled loop, so
+    the batches without them pay nothing for them."""
 
     @njit(error_model="numpy")
     def steps(A: np.ndarray, N: np.ndarray, first: int, count: int, n_lanes: int, dt: float) -> None:
@@ -130,6 +138,9 @@ def lane_steps(perturb: bool):
     def step(A: np.ndarray, N: np.ndarray, base: int, n_lanes: int, dt: float) -> None:
         for l in range(n_lanes):
             flying = A[ln.STATUS * W + l] == 0.0
+            if engines:
+                lagged_wrench(A, l)
+                burn_fuel(A, l, dt)
             new = rk4_lane(A, l, dt)
             if perturb:
                 new = perturbed(A, N, base, l, new)
@@ -149,8 +160,10 @@ def lane_steps(perturb: bool):
     return steps
 
 
-advance = lane_steps(perturb=False)
-advance_perturbed = lane_steps(perturb=True)
+advance = lane_steps(perturb=False, engines=False)
+advance_perturbed = lane_steps(perturb=True, engines=False)
+advance_engines = lane_steps(perturb=False, engines=True)
+advance_engines_perturbed = lane_steps(perturb=True, engines=True)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -165,18 +178,25 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
     A = np.zeros(ln.ROWS * W)
     for l in range(n_lanes):
         start(A, l, b, timing.dt)
+        start_engines(A, l, b.actuators[l], b.directions[l], b.arms[l], timing.dt)
+        plant = b.plant[l]
+        start_fuel(A, l, plant[MASS], plant[JXX], plant[JYY], plant[JZZ],
+                   1.0 / b.limits[l, EXHAUST_VELOCITY] if b.actuators[l, FUEL_ON] > 0.0 else 0.0)
     spa = timing.steps_per_attitude
     N = np.zeros(spa * ln.NOISE * W)  # this period's process-noise normals, step j at j * NOISE * W
     y, meas, ref = np.empty(STATE_SIZE), np.empty(MEASUREMENT_SIZE), np.empty(REFERENCE_SIZE)
     u1, Rd, eta_d = np.zeros(n_lanes), np.zeros((n_lanes, 3, 3)), np.zeros((n_lanes, 3))
-    thrusts, integral = np.zeros((n_lanes, N_ENGINES)), np.zeros((n_lanes, 3))
+    n_updates_max = -(-timing.n_steps // spa)
+    commands, integral = np.zeros((n_lanes, n_updates_max, N_ENGINES)), np.zeros((n_lanes, 3))
+    thrusts = np.empty(N_ENGINES)
     filters = np.zeros((n_lanes, FILTER_SIZE))
-    tilts = np.zeros((n_lanes, -(-timing.n_steps // spa)))
+    tilts = np.zeros((n_lanes, n_updates_max))
     n_updates = np.zeros(n_lanes, np.int64)
     n_saturated = np.zeros(n_lanes, np.int64)
     n_trace = np.zeros(n_lanes, np.int64)
     next_trace = 0 if timing.steps_per_trace > 0 else timing.n_steps
     perturbing = np.any(b.process[:, PROCESS_ON] > 0.0)
+    per_step_engines = np.any(b.actuators[:, LAG_TAU] > 0.0) or np.any(b.actuators[:, FUEL_ON] > 0.0)
     for k0 in range(0, timing.n_steps, spa):  # one attitude period per pass
         flying = 0
         for l in range(n_lanes):
@@ -184,7 +204,7 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
                 flying += 1
                 cos_tilt = 1.0 - 2.0 * (A[ln.QX * W + l] ** 2 + A[ln.QY * W + l] ** 2)
                 tilts[l, n_updates[l]] = math.degrees(math.acos(min(1.0, max(-1.0, cos_tilt))))
-                n_saturated[l] += control(A, l, k0, timing, b, n_updates[l], y, meas, ref, u1, Rd, eta_d, thrusts,
+                n_saturated[l] += control(A, l, k0, timing, b, n_updates[l], y, meas, ref, u1, Rd, eta_d, commands,
                                           integral, filters)
                 n_updates[l] += 1
                 if A[ln.PROCESS * W + l] > 0.0:
@@ -195,16 +215,28 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
         if flying == 0:
             break
         k, end = k0, min(k0 + spa, timing.n_steps)
-        while k < end:  # the period's steps, in segments between trace rows
+        while k < end:  # the period's steps, in segments between the engines' events and trace rows
+            following = end
+            for l in range(n_lanes):
+                if A[ln.STATUS * W + l] == 0.0:
+                    act = b.actuators[l]
+                    if engines_change(k, act, spa):
+                        deliver(A, l, k, commands[l, arrived(k, act, spa)], act, b.directions[l], b.arms[l])
+                    following = min(following, next_change(k + 1, act, spa))
             if k == next_trace:
                 next_trace += timing.steps_per_trace
                 for l in range(n_lanes):
                     if A[ln.STATUS * W + l] == 0.0:
                         record_trace(k * timing.dt, lane_state(A, l, y), b.trajectory[l], b.trajectory_params[l],
-                                     eta_d[l], thrusts[l], trace[l, n_trace[l]])
+                                     eta_d[l], engine_thrusts(A, l, thrusts), trace[l, n_trace[l]])
                         n_trace[l] += 1
-            stop = min(end, next_trace)
-            if perturbing:
+            stop = min(following, next_trace)
+            if per_step_engines:
+                if perturbing:
+                    advance_engines_perturbed(A, N, k - k0, stop - k, n_lanes, timing.dt)
+                else:
+                    advance_engines(A, N, k - k0, stop - k, n_lanes, timing.dt)
+            elif perturbing:
                 advance_perturbed(A, N, k - k0, stop - k, n_lanes, timing.dt)
             else:
                 advance(A, N, k - k0, stop - k, n_lanes, timing.dt)

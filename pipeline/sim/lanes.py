@@ -28,5 +28,18 @@ SQ_X, SQ_Y, SQ_Z, MAX_ERROR2, MIN_COS_TILT, LAST_ERROR2, FUEL, STATUS, STEPS = r
 # process noise (MODEL.md, noise models): 1 when it is on; the relative level and the absolute sigma
 # (-1: unset) of position, velocity and body rate
 PROCESS, REL_POS, REL_VEL, REL_RATE, ABS_POS, ABS_VEL, ABS_RATE = range(45, 52)
-ROWS = 52
+# the engines (MODEL.md, Campaign dispersions): each engine's delivered command (scaled, zero once it
+# has failed) and its thrust (the first-order lag's state; the command itself without a lag), the
+# lag's factors over a step (exp(-dt/tau) for the state, tau/dt (1 - exp(-dt/tau)) for the step's
+# mean; 0 without a lag), and the flown force direction and torque per newton, engine j at rows
+# DIRECTION + 3 j ... and ARM + 3 j ...
+CMD = 52  # 8 rows
+THR = CMD + 8  # 8 rows
+LAG_HOLD, LAG_MEAN = THR + 8, THR + 9
+DIRECTION = THR + 10  # 24 rows
+ARM = DIRECTION + 24  # 24 rows
+# fuel depletion: the true mass now, the mass and principal inertia at the start, 1/(Isp g0) when the
+# mass falls (else 0)
+MASS_NOW, MASS_START, JX_START, JY_START, JZ_START, BURN = range(ARM + 24, ARM + 30)
+ROWS = BURN + 1
 NOISE = 9  # process-noise normals per step: position, velocity, body rate

@@ -153,6 +153,17 @@ PROCESS_SIZE = PROCESS_ABSOLUTE + len(PROCESS_GROUPS)
 ESTIMATOR_ON, Q_ACCEL, Q_ANGULAR = range(3)
 ESTIMATOR_SIZE = 3
 
+# a row of Batch.actuators (MODEL.md, Campaign dispersions): each engine's delivered / commanded
+# thrust, the engine that fails (-1: none) and the dynamics step it fails at, the transport delay
+# in dynamics steps, the lag's time constant (s; 0: none) and fuel depletion on (1/0)
+THRUST_SCALE = 0  # 8 slots, engine by engine
+ENGINE_OUT = 8
+FAIL_STEP = 9
+DELAY_STEPS = 10
+LAG_TAU = 11
+FUEL_ON = 12
+ACTUATOR_SIZE = 13
+
 
 class Batch(NamedTuple):
     """Up to W runs of one timing, one row (or block) per run: everything the kernel reads."""
@@ -173,6 +184,8 @@ class Batch(NamedTuple):
     thrust_z: np.ndarray  # (L, updates, 8) standard normals of the thrusters
     process: np.ndarray  # (L, PROCESS_SIZE) process noise (MODEL.md, noise models)
     estimator: np.ndarray  # (L, ESTIMATOR_SIZE) Kalman filter (MODEL.md, state estimator)
+    pinv_out: np.ndarray  # (L, 8, 4) the allocation from the engine's failure on ("aware": seven columns)
+    actuators: np.ndarray  # (L, ACTUATOR_SIZE) thrust scale, engine-out, delay, lag, fuel (Campaign dispersions)
 
 
 # a lane's outputs (pipeline.vocabulary.KERNEL_OUTPUTS): the metrics, then how and when it ended

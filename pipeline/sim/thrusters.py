@@ -1,5 +1,6 @@
 """The thrusters (MODEL.md, Noise and Rigid-body dynamics): the thrusts the engines realise of
-their commands, and the body-frame force and torque they hold on the vehicle until the next update.
+their commands, and the body-frame force and torque that the engines' thrusts hold on the vehicle
+(``actuators`` sets the thrusts: scale, failure, delay and lag).
 
 Thruster noise is drawn at every attitude update on the clipped commands, with the sigma of
 the thrusters' noise group, and the realised thrusts are clipped to the limits again.
@@ -30,14 +31,17 @@ def realised_thrusts(u1: float, moments: np.ndarray, pinv: np.ndarray, limits: L
 
 
 @njit(cache=True)
-def hold_wrench(A: np.ndarray, l: int, thrusts: np.ndarray, directions: np.ndarray, arms: np.ndarray) -> None:
+def hold_wrench(A: np.ndarray, l: int, directions: np.ndarray, arms: np.ndarray) -> None:
     """Set lane l's held body force sum_j T_j d_j, torque sum_j T_j (p_j x d_j) and total thrust
-    (for the fuel) in the batch table."""
+    (for the fuel) in the batch table, of the engines' thrusts (rows ``THR``) and the flown geometry."""
     for i in range(3):
         fb, tb = 0.0, 0.0
         for j in range(N_ENGINES):
-            fb += thrusts[j] * directions[j, i]
-            tb += thrusts[j] * arms[j, i]
+            fb += A[(ln.THR + j) * W + l] * directions[j, i]
+            tb += A[(ln.THR + j) * W + l] * arms[j, i]
         A[(ln.FX + i) * W + l] = fb
         A[(ln.TX + i) * W + l] = tb
-    A[ln.THRUST * W + l] = np.sum(thrusts)
+    total = 0.0
+    for j in range(N_ENGINES):
+        total += A[(ln.THR + j) * W + l]
+    A[ln.THRUST * W + l] = total

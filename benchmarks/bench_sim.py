@@ -7,8 +7,10 @@ The floor is a bare straight-line scalar RK4 of the same 13-state rigid body
 a 100 s run at 5000 Hz: what one run would cost if it did nothing but integrate.
 Printed: the floor; one whole run (control, allocation, noise, trajectory,
 metrics) flown alone and per run in a full batch of W, each as a ratio to the
-floor (targets: <= 1.3 alone, issue 8); compile and cached start of a fresh
-process; and how the MSE moves with the dynamics rate.
+floor (targets: <= 1.3 alone, issue 8); the same with every plant option of the
+campaign on (issue 21: centre-of-mass offset, thrust scale, misalignment, an
+engine-out with the aware allocation, lag, delay, fuel depletion); compile and
+cached start of a fresh process; and how the MSE moves with the dynamics rate.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ from pipeline.sim.flight import simulate_batch
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 TARGET_ALONE = 1.3
+PLANT_ON = dict(cg_offset_m=(0.02, -0.01, 0.01), thrust_scale=(0.98, 1.02, 1.0, 0.99, 1.01, 1.0, 0.98, 1.02),
+                misalignment_deg=((0.25, -0.25),) * 8, engine_out=3, engine_out_s=40.0, allocation="aware",
+                actuator_tau_s=0.05, actuator_delay_s=0.05, fuel_depletion=True)  # every plant option on
 FIRST_RUN = ("import time; t = time.perf_counter(); from pipeline.sim import RunParams, simulate; "
              "simulate(RunParams(duration_s=1.0)); print(time.perf_counter() - t)")
 
@@ -140,6 +145,17 @@ def main() -> None:
             flag = "" if alone / floor <= TARGET_ALONE else "  OVER TARGET"
             print(f"{controller:20} {'on' if snr < math.inf else 'off':>6} {floor:8.4f} {alone:8.4f} "
                   f"{alone / floor:6.2f} {batch:12.4f} {batch / floor:6.2f}{flag}")
+
+    print("\nevery plant option on (issue 21: cg offset, thrust scale, misalignment, engine-out aware, lag, delay, fuel)")
+    for controller in CONTROLLERS:
+        runs = [RunParams(controller=controller, sensor_snr_db=60.0, thruster_snr_db=60.0, seed=s, **PLANT_ON)
+                for s in range(W)]
+        simulate(runs[0])
+        floor, alone, batch = interleaved([lambda: floor_rk4(500_000, 2e-4, *FLOOR_ARGS),
+                                           lambda: simulate(runs[0]), lambda: simulate_batch(runs)], 7)
+        batch /= W
+        print(f"{controller:20} {'on':>6} {floor:8.4f} {alone:8.4f} {alone / floor:6.2f} {batch:12.4f} "
+              f"{batch / floor:6.2f}   ({simulate(runs[0]).status})")
 
     print("\nMSE against dynamics rate (noise-free circle); relative change from 5000 Hz")
     for controller in CONTROLLERS:

@@ -146,7 +146,8 @@ def main() -> None:
             print(f"{controller:20} {'on' if snr < math.inf else 'off':>6} {floor:8.4f} {alone:8.4f} "
                   f"{alone / floor:6.2f} {batch:12.4f} {batch / floor:6.2f}{flag}")
 
-    print("\nevery plant option on (issue 21: cg offset, thrust scale, misalignment, engine-out aware, lag, delay, fuel)")
+    print("\nevery plant option on (issue 21: cg offset, thrust scale, misalignment, engine-out aware, lag, delay,"
+          " fuel)")
     for controller in CONTROLLERS:
         runs = [RunParams(controller=controller, sensor_snr_db=60.0, thruster_snr_db=60.0, seed=s, **PLANT_ON)
                 for s in range(W)]

@@ -45,10 +45,10 @@ from pipeline.sim.estimator import SIZE as FILTER_SIZE
 from pipeline.sim.estimator import filter_measurement, set_inputs
 from pipeline.sim.fuel import burn_fuel, start_fuel
 from pipeline.sim.lanes import W
-from pipeline.sim.layouts import (DESIRED_POSITION, ESTIMATOR_ON, EXHAUST_VELOCITY, FAIL_STEP, FUEL_ON, GRAVITY, JXX, JYY,
-                                  JZZ, LAG_TAU, MASS, MEASUREMENT_SIZE, N_OUTPUTS, PROCESS_ON, PROCESS_SIZE, Q_ACCEL,
-                                  Q_ANGULAR, REFERENCE_SIZE, THRUST_NOISE, Batch, Limits, Timing, as_body, as_gains,
-                                  as_limits)
+from pipeline.sim.layouts import (DESIRED_POSITION, ESTIMATOR_ON, EXHAUST_VELOCITY, FAIL_STEP, FUEL_ON, GRAVITY,
+                                  JXX, JYY, JZZ, LAG_TAU, MASS, MEASUREMENT_SIZE, N_OUTPUTS, PROCESS_ON, PROCESS_SIZE,
+                                  Q_ACCEL, Q_ANGULAR, REFERENCE_SIZE, THRUST_NOISE, Batch, Limits, Timing, as_body,
+                                  as_gains, as_limits)
 from pipeline.sim.metrics import accumulate, lane_metrics, oscillation
 from pipeline.sim.process_noise import perturbed
 from pipeline.sim.sensors import measure, measurement_variances

@@ -217,18 +217,16 @@ def smallest_delay_margin(law: str) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="needs the kernel's actuator_delay_s")
-@pytest.mark.parametrize("law", ["linear", "weighted_geometric"])
+@pytest.mark.parametrize("law", ["linear", "geometric", "weighted_geometric"])
 def test_a_delay_below_the_smallest_delay_margin_flies_stable_and_one_above_it_does_not(law):
-    """MODEL.md's check, by the flown vehicle: a hover excited by thruster noise, 0.8 x the smallest
-    delay margin of the nominal loops (the attitude loops', 0.29 s) holds it, 1.25 x diverges."""
+    """MODEL.md's check, by the flown vehicle: check-margins' test hover (600 s, excited by thruster
+    noise, judged by the growth of its errors' spread: analysis/margins/flown.py) holds with 0.8 x
+    the smallest delay margin of the nominal loops (the attitude loops', 0.29 s) and loses
+    stability with 1.25 x it."""
+    from analysis.margins.flown import fly, hover_flight
+
     D = smallest_delay_margin(law)
     assert D == pytest.approx(0.2914, abs=1e-3)
-
-    def fly(delay: float):
-        return simulate(RunParams(controller=law, trajectory="hover", duration_s=60.0, dynamics_hz=1000,
-                                  thrust_sigma_n=1.0, actuator_delay_s=delay, seed=1))
-
-    below, above = fly(0.8 * D), fly(1.25 * D)
-    assert below.status == "ok" and below.metrics["max_tilt_deg"] < 1.0
-    assert above.status == "diverged"
+    below, above = fly([hover_flight(RunParams(controller=law, actuator_delay_s=f * D)) for f in (0.8, 1.25)])
+    assert not below.lost, below.why
+    assert above.lost

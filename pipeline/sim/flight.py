@@ -12,9 +12,10 @@ from pipeline.sim.codes import CONTROLLER_KINDS, DIVERGENCE_CAUSES, STATUS_OK, T
 from pipeline.sim.engines import N_ENGINES, EngineSet, msl_engines
 from pipeline.sim.kernel import fly
 from pipeline.sim.lanes import W
-from pipeline.sim.layouts import (ESTIMATOR_ON, ESTIMATOR_SIZE, MEASUREMENT_SIZE, N_SENSOR_GROUPS, PROCESS_ABSOLUTE,
-                                  PROCESS_GROUPS, PROCESS_ON, PROCESS_RELATIVE, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR,
-                                  STATUS_CODE, TRACE_SIZE, Batch, Body, Gains, Limits, Timing)
+from pipeline.sim.layouts import (AIR_SIZE, DRAG_K, ESTIMATOR_ON, ESTIMATOR_SIZE, GUST_A, GUST_SIGMA, MEASUREMENT_SIZE,
+                                  N_SENSOR_GROUPS, PROCESS_ABSOLUTE, PROCESS_GROUPS, PROCESS_ON, PROCESS_RELATIVE,
+                                  PROCESS_SIZE, Q_ACCEL, Q_ANGULAR, STATUS_CODE, TRACE_SIZE, WIND, Batch, Body, Gains,
+                                  Limits, Timing)
 from pipeline.sim.params import ParamError, RunParams
 from pipeline.vocabulary import KERNEL_OUTPUTS
 
@@ -84,7 +85,8 @@ def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
     """One run's row of each ``Batch`` field, and its generator. Noise comes from
     ``numpy.random.default_rng(p.seed)``, drawn up front in two blocks: the sensor standard normals
     of every attitude update (updates x 12), then the thrusters' (updates x 8); then, for process
-    noise, the kernel draws 9 normals per step from the same generator, a block per update."""
+    noise, the kernel draws 9 normals per step from the same generator, a block per update, and
+    then, for a gust, 3 normals per update."""
     engines = engine_set(p)
     n_updates = -(-t.n_steps // t.steps_per_attitude)
     rng = np.random.default_rng(p.seed)
@@ -107,7 +109,25 @@ def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
         noise_relative=relative, noise_absolute=absolute,
         sensor_z=rng.standard_normal((n_updates, MEASUREMENT_SIZE)),
         thrust_z=rng.standard_normal((n_updates, N_ENGINES)),
-        process=process, rng=rng, estimator=estimator_row(p))
+        process=process, rng=rng, estimator=estimator_row(p),
+        sensor_bias=np.array(p.position_bias_m + p.velocity_bias_m_s + p.angle_bias_rad + p.rate_bias_rad_s),
+        latency_steps=np.int64(round(p.sensor_latency_s * p.dynamics_hz)),
+        initial=np.array(p.position_error_m + p.velocity_error_m_s
+                         + tuple(math.radians(a) for a in p.attitude_error_deg + p.rate_error_deg_s)),
+        air=air_row(p, t))
+
+
+def air_row(p: RunParams, t: Timing) -> np.ndarray:
+    """A run's row of ``Batch.air``: the wind, the gust's sigma and factor exp(-h / tau) over an
+    attitude period h (``gusts.py``), and 1/2 rho C_d A, which stays 0 unless the air moves (a wind
+    or a gust): still air is the paper's vehicle."""
+    row = np.zeros(AIR_SIZE)
+    row[WIND:WIND + 3] = p.wind_m_s
+    row[GUST_SIGMA] = p.gust_sigma_m_s
+    row[GUST_A] = math.exp(-t.steps_per_attitude * t.dt / p.gust_tau_s)
+    if any(w != 0.0 for w in p.wind_m_s) or p.gust_sigma_m_s > 0.0:
+        row[DRAG_K] = 0.5 * p.air_density_kg_m3 * p.drag_area_m2
+    return row
 
 
 def estimator_row(p: RunParams) -> np.ndarray:

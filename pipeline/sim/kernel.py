@@ -32,14 +32,18 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim import lanes as ln
+from pipeline.sim.biases import add_bias
 from pipeline.sim.controllers import attitude_loop, position_loop
 from pipeline.sim.divergence import divergence_code, state_finite
-from pipeline.sim.dynamics import STATE_SIZE, rk4_lane
+from pipeline.sim.dynamics import STATE_SIZE, rk4_lane, rk4_lane_drag
 from pipeline.sim.engines import N_ENGINES
 from pipeline.sim.estimator import SIZE as FILTER_SIZE
 from pipeline.sim.estimator import filter_measurement, set_inputs
+from pipeline.sim.gusts import blow
+from pipeline.sim.initial import start_state
+from pipeline.sim.latency import next_snapshot, ring_size, slot, snapshot
 from pipeline.sim.lanes import W
-from pipeline.sim.layouts import (DESIRED_POSITION, ESTIMATOR_ON, GRAVITY, JXX, JYY, JZZ, MASS, MEASUREMENT_SIZE, N_OUTPUTS,
+from pipeline.sim.layouts import (DESIRED_POSITION, DRAG_K, ESTIMATOR_ON, GUST_SIGMA, WIND, GRAVITY, JXX, JYY, JZZ, MASS, MEASUREMENT_SIZE, N_OUTPUTS,
                                   PROCESS_ON, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR, REFERENCE_SIZE, THRUST_NOISE,
                                   Batch, Limits, Timing, as_body, as_gains, as_limits)
 from pipeline.sim.metrics import accumulate, lane_metrics, oscillation
@@ -54,19 +58,23 @@ __all__ = ["Batch", "Limits", "Timing", "fly"]
 
 @njit(cache=True)
 def start(A: np.ndarray, l: int, b: Batch, dt: float) -> None:
-    """Fill lane l of the batch table: at rest and level at x_d(0), its plant, circle and limits."""
+    """Fill lane l of the batch table: at x_d(0), at rest and level plus its initial errors, its plant,
+    circle, limits and air."""
     ref = np.empty(REFERENCE_SIZE)
     desired(b.trajectory[l], 0.0, b.trajectory_params[l], ref)
     plant, limits = b.plant[l], as_limits(b.limits[l])
     m, jx, jy, jz, g = plant[MASS], plant[JXX], plant[JYY], plant[JZZ], plant[GRAVITY]
     radius, rate, altitude = circle_form(b.trajectory[l], b.trajectory_params[l])
-    for row, value in ((ln.X, ref[DESIRED_POSITION]), (ln.Y, ref[DESIRED_POSITION + 1]),
-                       (ln.Z, ref[DESIRED_POSITION + 2]), (ln.QW, 1.0),
-                       (ln.INV_M, 1.0 / m), (ln.INV_JX, 1.0 / jx), (ln.INV_JY, 1.0 / jy), (ln.INV_JZ, 1.0 / jz),
+    y0 = start_state(ref[DESIRED_POSITION:DESIRED_POSITION + 3], b.initial[l], np.empty(STATE_SIZE))
+    for i in range(STATE_SIZE):
+        A[i * W + l] = y0[i]
+    for row, value in ((ln.INV_M, 1.0 / m), (ln.INV_JX, 1.0 / jx), (ln.INV_JY, 1.0 / jy), (ln.INV_JZ, 1.0 / jz),
                        (ln.JZ_JY, jz - jy), (ln.JX_JZ, jx - jz), (ln.JY_JX, jy - jx), (ln.GRAVITY, g),
                        (ln.RADIUS, radius), (ln.ALTITUDE, altitude), (ln.COS_STEP, math.cos(rate * dt)),
                        (ln.SIN_STEP, math.sin(rate * dt)), (ln.COS_TILT_LIMIT, limits.cos_tilt_limit),
-                       (ln.ERROR2_LIMIT, limits.error_limit ** 2), (ln.MIN_COS_TILT, 1.0)):
+                       (ln.ERROR2_LIMIT, limits.error_limit ** 2), (ln.MIN_COS_TILT, 1.0),
+                       (ln.AIR_X, b.air[l, WIND]), (ln.AIR_Y, b.air[l, WIND + 1]), (ln.AIR_Z, b.air[l, WIND + 2]),
+                       (ln.DRAG, b.air[l, DRAG_K])):
         A[row * W + l] = value
     for i in range(PROCESS_SIZE):  # the batch's process row, in its order, at rows PROCESS ...
         A[(ln.PROCESS + i) * W + l] = b.process[l, i]
@@ -81,14 +89,15 @@ def lane_state(A: np.ndarray, l: int, y: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int, y: np.ndarray,
+def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int, seen: np.ndarray,
             meas: np.ndarray, ref: np.ndarray, u1: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray,
             thrusts: np.ndarray, integral: np.ndarray, filters: np.ndarray) -> bool:
-    """One attitude update of lane l (the position loop first when it is due): measure (and
-    filter), control, allocate, set the held wrench and re-anchor the desired circle's phase;
+    """One attitude update of lane l (the position loop first when it is due): measure the state
+    ``seen`` (the current one, or an earlier one with sensor latency), add the biases (and filter), control, allocate, set the held wrench and re-anchor the desired circle's phase;
     True if saturated."""
     t = k * timing.dt
-    measure(lane_state(A, l, y), b.noise_relative[l], b.noise_absolute[l], b.sensor_z[l, update], meas)
+    measure(seen, b.noise_relative[l], b.noise_absolute[l], b.sensor_z[l, update], meas)
+    add_bias(meas, b.sensor_bias[l])
     kalman = b.estimator[l, ESTIMATOR_ON] > 0.0
     if kalman:
         variances = measurement_variances(meas, b.noise_relative[l], b.noise_absolute[l],
@@ -114,9 +123,10 @@ def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int
     return saturated
 
 
-def lane_steps(perturb: bool):
-    """The loop of dynamics steps over the lanes, with or without process noise: the flag is a
-    constant of each compiled loop, so the batches without noise pay nothing for it."""
+def lane_steps(perturb: bool, drag: bool = False):
+    """The loop of dynamics steps over the lanes, with or without process noise, with or without
+    drag: each flag is a constant of its compiled loop, so the batches without pay nothing for it."""
+    rk4 = rk4_lane_drag if drag else rk4_lane
 
     @njit(error_model="numpy")
     def steps(A: np.ndarray, N: np.ndarray, first: int, count: int, n_lanes: int, dt: float) -> None:
@@ -130,7 +140,7 @@ def lane_steps(perturb: bool):
     def step(A: np.ndarray, N: np.ndarray, base: int, n_lanes: int, dt: float) -> None:
         for l in range(n_lanes):
             flying = A[ln.STATUS * W + l] == 0.0
-            new = rk4_lane(A, l, dt)
+            new = rk4(A, l, dt)
             if perturb:
                 new = perturbed(A, N, base, l, new)
             x, y, z, qx, qy = new[ln.X], new[ln.Y], new[ln.Z], new[ln.QX], new[ln.QY]
@@ -151,6 +161,8 @@ def lane_steps(perturb: bool):
 
 advance = lane_steps(perturb=False)
 advance_perturbed = lane_steps(perturb=True)
+advance_drag = lane_steps(perturb=False, drag=True)
+advance_perturbed_drag = lane_steps(perturb=True, drag=True)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -158,7 +170,8 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
     """Fly a batch; return each lane's outputs (L x ``KERNEL_OUTPUTS``) and trace rows filled.
 
     ``trace`` is (L, rows, TRACE_COLUMNS) when the runs keep a time series (else rows = 0);
-    ``rngs`` holds W generators, lane l's own drawing its process noise (a block per attitude period).
+    ``rngs`` holds W generators, lane l's own drawing at each attitude update its process noise (a
+    block for the period) and then its gust (3 normals), each only when the lane has it.
     It runs without the GIL (``nogil``): the thread engine flies batches in several threads at once.
     """
     n_lanes = b.controller.shape[0]
@@ -177,6 +190,16 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
     n_trace = np.zeros(n_lanes, np.int64)
     next_trace = 0 if timing.steps_per_trace > 0 else timing.n_steps
     perturbing = np.any(b.process[:, PROCESS_ON] > 0.0)
+    dragging = np.any(b.air[:, DRAG_K] > 0.0)
+    gust = np.zeros((n_lanes, 3))
+    delays = b.latency_steps  # sensor latency: a ring of snapshots per lane (latency.py)
+    lagging = np.any(delays > 0)
+    ring = np.empty((n_lanes, ring_size(np.max(delays), spa), STATE_SIZE))
+    next_snap = np.empty(n_lanes, np.int64)
+    for l in range(n_lanes):
+        for s in range(ring.shape[1]):
+            lane_state(A, l, ring[l, s])  # before t = 0 the state is the start state
+        next_snap[l] = next_snapshot(0, delays[l], spa, timing.n_steps)
     for k0 in range(0, timing.n_steps, spa):  # one attitude period per pass
         flying = 0
         for l in range(n_lanes):
@@ -184,14 +207,17 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
                 flying += 1
                 cos_tilt = 1.0 - 2.0 * (A[ln.QX * W + l] ** 2 + A[ln.QY * W + l] ** 2)
                 tilts[l, n_updates[l]] = math.degrees(math.acos(min(1.0, max(-1.0, cos_tilt))))
-                n_saturated[l] += control(A, l, k0, timing, b, n_updates[l], y, meas, ref, u1, Rd, eta_d, thrusts,
-                                          integral, filters)
-                n_updates[l] += 1
+                seen = ring[l, slot(n_updates[l], delays[l], spa)] if delays[l] > 0 else lane_state(A, l, y)
+                n_saturated[l] += control(A, l, k0, timing, b, n_updates[l], seen, meas, ref, u1, Rd, eta_d,
+                                          thrusts, integral, filters)
                 if A[ln.PROCESS * W + l] > 0.0:
                     z = rngs[l].standard_normal((spa, ln.NOISE))
                     for j in range(spa):
                         for c in range(ln.NOISE):
                             N[(j * ln.NOISE + c) * W + l] = z[j, c]
+                if b.air[l, GUST_SIGMA] > 0.0:
+                    blow(A, l, b.air[l], gust[l], rngs[l].standard_normal(3), n_updates[l] == 0)
+                n_updates[l] += 1
         if flying == 0:
             break
         k, end = k0, min(k0 + spa, timing.n_steps)
@@ -204,8 +230,18 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
                                      eta_d[l], thrusts[l], trace[l, n_trace[l]])
                         n_trace[l] += 1
             stop = min(end, next_trace)
-            if perturbing:
+            if lagging:  # the states later updates read, and the segment cut at the next of them
+                for l in range(n_lanes):
+                    if next_snap[l] == k:
+                        snapshot(A, l, k, delays[l], spa, ring[l])
+                        next_snap[l] += spa
+                stop = min(stop, np.min(next_snap))
+            if perturbing and dragging:
+                advance_perturbed_drag(A, N, k - k0, stop - k, n_lanes, timing.dt)
+            elif perturbing:
                 advance_perturbed(A, N, k - k0, stop - k, n_lanes, timing.dt)
+            elif dragging:
+                advance_drag(A, N, k - k0, stop - k, n_lanes, timing.dt)
             else:
                 advance(A, N, k - k0, stop - k, n_lanes, timing.dt)
             k = stop

@@ -28,5 +28,8 @@ SQ_X, SQ_Y, SQ_Z, MAX_ERROR2, MIN_COS_TILT, LAST_ERROR2, FUEL, STATUS, STEPS = r
 # process noise (MODEL.md, noise models): 1 when it is on; the relative level and the absolute sigma
 # (-1: unset) of position, velocity and body rate
 PROCESS, REL_POS, REL_VEL, REL_RATE, ABS_POS, ABS_VEL, ABS_RATE = range(45, 52)
-ROWS = 52
+# the air (MODEL.md, Campaign dispersions): its velocity, wind plus gust (inertial, held over each
+# attitude period), and 1/2 rho C_d A of the drag (0 in still air: the paper's vehicle)
+AIR_X, AIR_Y, AIR_Z, DRAG = range(52, 56)
+ROWS = 56
 NOISE = 9  # process-noise normals per step: position, velocity, body rate

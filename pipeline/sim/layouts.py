@@ -153,6 +153,14 @@ PROCESS_SIZE = PROCESS_ABSOLUTE + len(PROCESS_GROUPS)
 ESTIMATOR_ON, Q_ACCEL, Q_ANGULAR = range(3)
 ESTIMATOR_SIZE = 3
 
+# a row of Batch.sensor_bias and Batch.initial: in the measurement's layout (MEASURED_POSITION ...),
+# the sensors' constant offsets and the start state's errors (angles ZXY in rad, body rates in rad/s)
+
+# a row of Batch.air (MODEL.md, Campaign dispersions): the constant wind (3, inertial), the gust's
+# sigma and its per-update factor exp(-h / tau), and 1/2 rho C_d A (0 in still air)
+WIND, GUST_SIGMA, GUST_A, DRAG_K = 0, 3, 4, 5
+AIR_SIZE = 6
+
 
 class Batch(NamedTuple):
     """Up to W runs of one timing, one row (or block) per run: everything the kernel reads."""
@@ -173,6 +181,10 @@ class Batch(NamedTuple):
     thrust_z: np.ndarray  # (L, updates, 8) standard normals of the thrusters
     process: np.ndarray  # (L, PROCESS_SIZE) process noise (MODEL.md, noise models)
     estimator: np.ndarray  # (L, ESTIMATOR_SIZE) Kalman filter (MODEL.md, state estimator)
+    sensor_bias: np.ndarray  # (L, MEASUREMENT_SIZE) constant offsets of the measurement
+    latency_steps: np.ndarray  # (L,) int64: an update measures the state this many steps earlier
+    initial: np.ndarray  # (L, MEASUREMENT_SIZE) errors of the start state
+    air: np.ndarray  # (L, AIR_SIZE) wind, gust and drag
 
 
 # a lane's outputs (pipeline.vocabulary.KERNEL_OUTPUTS): the metrics, then how and when it ended

@@ -6,12 +6,14 @@ out in ``pipeline/sim/layouts.py``): every dynamics step advances all lanes in
 one loop that the compiler vectorises, and every attitude update runs each
 lane's controller on its own. A run's numbers are those it gets flown alone.
 
-At an attitude update (``control``): the sensors measure the state
-(``sensors``), the Kalman filter folds the measurement in (``estimator``), the
+At an attitude update (``control``): the sensors measure the state, or with
+sensor latency a snapshot of an earlier one (``latency``), and add their biases
+(``sensors``, ``biases``), the Kalman filter folds the measurement in (``estimator``), the
 cascade controllers command a thrust and moments (``controllers``), the
 allocation and the thrusters turn them into realised thrusts and the wrench
-held until the next update (``allocation``, ``thrusters``). At every dynamics
-step (``lane_steps``): RK4 (``dynamics``), process noise (``process_noise``),
+held until the next update (``allocation``, ``thrusters``); then the gust moves
+on (``gusts``). At every dynamics step (``lane_steps``): RK4 (``dynamics``, with
+drag in moving air, ``drag``), process noise (``process_noise``),
 the desired position (``trajectories``), the divergence checks
 (``divergence``) and the running metrics (``metrics``); a trace row
 (``trace``) every ``steps_per_trace`` steps.
@@ -177,7 +179,7 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
     n_lanes = b.controller.shape[0]
     A = np.zeros(ln.ROWS * W)
     for l in range(n_lanes):
-        start(A, l, b, timing.dt)
+        start(A, l, b, timing.dt)  # the start state: the trajectory's plus the initial errors (initial.py)
     spa = timing.steps_per_attitude
     N = np.zeros(spa * ln.NOISE * W)  # this period's process-noise normals, step j at j * NOISE * W
     y, meas, ref = np.empty(STATE_SIZE), np.empty(MEASUREMENT_SIZE), np.empty(REFERENCE_SIZE)

@@ -84,28 +84,30 @@ def deliver(A: np.ndarray, l: int, k: int, command: np.ndarray, act: np.ndarray,
 
 
 @njit(inline="always", error_model="numpy")
-def lagged_wrench(A: np.ndarray, l: int) -> None:
-    """One dynamics step of lane l's first-order lag: each thrust toward its command, exactly, and
-    the held wrench and total thrust of the thrusts' mean over the step. Without a lag (factors 0)
-    the thrusts are the commands and the wrench is the one ``hold_wrench`` sets, bit for bit."""
-    hold, mean = A[ln.LAG_HOLD * W + l], A[ln.LAG_MEAN * W + l]
-    fx = fy = fz = tx = ty = tz = total = 0.0
+def lagged_wrenches(A: np.ndarray, n_lanes: int) -> None:
+    """One dynamics step of every lane's first-order lag: each thrust toward its command, exactly, and
+    the held wrench and total thrust of the thrusts' mean over the step. Engine by engine over the
+    lanes, so that the loop over the lanes vectorises (a lane loop around a loop over the engines
+    does not); each lane's sums keep the engines' order, so without a lag (factors 0) the thrusts
+    are the commands and the wrench is the one ``hold_wrench`` sets, bit for bit."""
+    for l in range(n_lanes):
+        for row in (ln.FX, ln.FY, ln.FZ, ln.TX, ln.TY, ln.TZ, ln.THRUST):
+            A[row * W + l] = 0.0
     for j in range(N_ENGINES):
-        c = A[(ln.CMD + j) * W + l]
-        gap = A[(ln.THR + j) * W + l] - c
-        T = c + gap * mean
-        A[(ln.THR + j) * W + l] = c + gap * hold
-        d, a = (ln.DIRECTION + 3 * j) * W + l, (ln.ARM + 3 * j) * W + l
-        fx += T * A[d]
-        fy += T * A[d + W]
-        fz += T * A[d + 2 * W]
-        tx += T * A[a]
-        ty += T * A[a + W]
-        tz += T * A[a + 2 * W]
-        total += T
-    A[ln.FX * W + l], A[ln.FY * W + l], A[ln.FZ * W + l] = fx, fy, fz
-    A[ln.TX * W + l], A[ln.TY * W + l], A[ln.TZ * W + l] = tx, ty, tz
-    A[ln.THRUST * W + l] = total
+        c_row, t_row = (ln.CMD + j) * W, (ln.THR + j) * W
+        d_row, a_row = (ln.DIRECTION + 3 * j) * W, (ln.ARM + 3 * j) * W
+        for l in range(n_lanes):
+            c = A[c_row + l]
+            gap = A[t_row + l] - c
+            T = c + gap * A[ln.LAG_MEAN * W + l]
+            A[t_row + l] = c + gap * A[ln.LAG_HOLD * W + l]
+            A[ln.FX * W + l] += T * A[d_row + l]
+            A[ln.FY * W + l] += T * A[d_row + W + l]
+            A[ln.FZ * W + l] += T * A[d_row + 2 * W + l]
+            A[ln.TX * W + l] += T * A[a_row + l]
+            A[ln.TY * W + l] += T * A[a_row + W + l]
+            A[ln.TZ * W + l] += T * A[a_row + 2 * W + l]
+            A[ln.THRUST * W + l] += T
 
 
 @njit(cache=True)

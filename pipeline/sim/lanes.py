@@ -41,5 +41,8 @@ ARM = DIRECTION + 24  # 24 rows
 # fuel depletion: the true mass now, the mass and principal inertia at the start, 1/(Isp g0) when the
 # mass falls (else 0)
 MASS_NOW, MASS_START, JX_START, JY_START, JZ_START, BURN = range(ARM + 24, ARM + 30)
-ROWS = BURN + 1
+# the air (MODEL.md, Campaign dispersions): its velocity, wind plus gust (inertial, held over each
+# attitude period), and 1/2 rho C_d A of the drag (0 in still air: the paper's vehicle)
+AIR_X, AIR_Y, AIR_Z, DRAG = range(BURN + 1, BURN + 5)
+ROWS = DRAG + 1
 NOISE = 9  # process-noise normals per step: position, velocity, body rate

@@ -164,6 +164,14 @@ LAG_TAU = 11
 FUEL_ON = 12
 ACTUATOR_SIZE = 13
 
+# a row of Batch.sensor_bias and Batch.initial: in the measurement's layout (MEASURED_POSITION ...),
+# the sensors' constant offsets and the start state's errors (angles ZXY in rad, body rates in rad/s)
+
+# a row of Batch.air (MODEL.md, Campaign dispersions): the constant wind (3, inertial), the gust's
+# sigma and its per-update factor exp(-h / tau), and 1/2 rho C_d A (0 in still air)
+WIND, GUST_SIGMA, GUST_A, DRAG_K = 0, 3, 4, 5
+AIR_SIZE = 6
+
 
 class Batch(NamedTuple):
     """Up to W runs of one timing, one row (or block) per run: everything the kernel reads."""
@@ -186,6 +194,10 @@ class Batch(NamedTuple):
     estimator: np.ndarray  # (L, ESTIMATOR_SIZE) Kalman filter (MODEL.md, state estimator)
     pinv_out: np.ndarray  # (L, 8, 4) the allocation from the engine's failure on ("aware": seven columns)
     actuators: np.ndarray  # (L, ACTUATOR_SIZE) thrust scale, engine-out, delay, lag, fuel (Campaign dispersions)
+    sensor_bias: np.ndarray  # (L, MEASUREMENT_SIZE) constant offsets of the measurement
+    latency_steps: np.ndarray  # (L,) int64: an update measures the state this many steps earlier
+    initial: np.ndarray  # (L, MEASUREMENT_SIZE) errors of the start state
+    air: np.ndarray  # (L, AIR_SIZE) wind, gust and drag
 
 
 # a lane's outputs (pipeline.vocabulary.KERNEL_OUTPUTS): the metrics, then how and when it ended

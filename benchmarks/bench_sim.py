@@ -7,9 +7,10 @@ The floor is a bare straight-line scalar RK4 of the same 13-state rigid body
 a 100 s run at 5000 Hz: what one run would cost if it did nothing but integrate.
 Printed: the floor; one whole run (control, allocation, noise, trajectory,
 metrics) flown alone and per run in a full batch of W, each as a ratio to the
-floor (targets: <= 1.3 alone, issue 8); the same with every plant option of the
+floor (targets: <= 1.3 alone, issue 8); the same with every option of the
 campaign on (issue 21: centre-of-mass offset, thrust scale, misalignment, an
-engine-out with the aware allocation, lag, delay, fuel depletion); compile and
+engine-out with the aware allocation, lag, delay, fuel depletion, sensor biases
+and latency, initial errors, wind, gusts and drag); compile and
 cached start of a fresh process; and how the MSE moves with the dynamics rate.
 """
 
@@ -30,9 +31,13 @@ from pipeline.sim.flight import simulate_batch
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 TARGET_ALONE = 1.3
-PLANT_ON = dict(cg_offset_m=(0.02, -0.01, 0.01), thrust_scale=(0.98, 1.02, 1.0, 0.99, 1.01, 1.0, 0.98, 1.02),
-                misalignment_deg=((0.25, -0.25),) * 8, engine_out=3, engine_out_s=40.0, allocation="aware",
-                actuator_tau_s=0.05, actuator_delay_s=0.05, fuel_depletion=True)  # every plant option on
+CAMPAIGN_ON = dict(  # every option of the campaign on (MODEL.md, Campaign dispersions)
+    cg_offset_m=(0.02, -0.01, 0.01), thrust_scale=(0.98, 1.02, 1.0, 0.99, 1.01, 1.0, 0.98, 1.02),
+    misalignment_deg=((0.25, -0.25),) * 8, engine_out=3, engine_out_s=40.0, allocation="aware",
+    actuator_tau_s=0.05, actuator_delay_s=0.05, fuel_depletion=True,
+    position_bias_m=(0.05, -0.05, 0.0), velocity_bias_m_s=(0.01, 0.0, 0.0), angle_bias_rad=(0.002, -0.002, 0.0),
+    rate_bias_rad_s=(0.0005, 0.0, 0.0), sensor_latency_s=0.03, position_error_m=(0.5, -0.5, 0.2),
+    attitude_error_deg=(1.0, -1.0, 0.5), wind_m_s=(5.0, 2.0, 0.0), gust_sigma_m_s=2.0)
 FIRST_RUN = ("import time; t = time.perf_counter(); from pipeline.sim import RunParams, simulate; "
              "simulate(RunParams(duration_s=1.0)); print(time.perf_counter() - t)")
 
@@ -146,10 +151,10 @@ def main() -> None:
             print(f"{controller:20} {'on' if snr < math.inf else 'off':>6} {floor:8.4f} {alone:8.4f} "
                   f"{alone / floor:6.2f} {batch:12.4f} {batch / floor:6.2f}{flag}")
 
-    print("\nevery plant option on (issue 21: cg offset, thrust scale, misalignment, engine-out aware, lag, delay,"
-          " fuel)")
+    print("\nevery campaign option on (issue 21: cg offset, thrust scale, misalignment, engine-out aware, lag, delay,"
+          " fuel, biases, latency, initial errors, wind, gusts, drag)")
     for controller in CONTROLLERS:
-        runs = [RunParams(controller=controller, sensor_snr_db=60.0, thruster_snr_db=60.0, seed=s, **PLANT_ON)
+        runs = [RunParams(controller=controller, sensor_snr_db=60.0, thruster_snr_db=60.0, seed=s, **CAMPAIGN_ON)
                 for s in range(W)]
         simulate(runs[0])
         floor, alone, batch = interleaved([lambda: floor_rk4(500_000, 2e-4, *FLOOR_ARGS),

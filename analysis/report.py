@@ -223,6 +223,12 @@ def margins_section(a: Analysis) -> list[str]:
         pm_deg_min=("pm_deg", "min"), disk_margin_median=("disk_margin", "median"),
         delay_margin_s_median=("delay_margin_s", "median"), gm_db_control_median=("gm_db_control", "median"),
     ).reset_index()
+    if "meets_requirement_end" in m and m["meets_requirement_end"].notna().any():  # fuel_depletion's end mass
+        burning = m[m["meets_requirement_end"].notna()].astype({"meets_requirement_end": bool})
+        end = burning.groupby("loop").agg(
+            meets_end=("meets_requirement_end", "mean"), gm_db_min_end=("gm_db_end", "min"),
+            pm_deg_min_end=("pm_deg_end", "min"), delay_margin_s_min_end=("delay_margin_s_end", "min"))
+        per_loop = per_loop.merge(end.reset_index(), on="loop", how="left")
     lines = ["## Linearised stability margins", "",
              f"Each run's loops about hover (roll, pitch, yaw, z; x and y per law, with the canted engines' "
              f"lateral force and the 10 Hz attitude loop lifted exactly to 2 Hz), sampled with a zero-order "
@@ -236,7 +242,10 @@ def margins_section(a: Analysis) -> list[str]:
                 "run's noise levels on the nominal trajectory, broken at the command that the plant and the "
                 "filter both get; their phase margins come from their frequency response (their transfers "
                 "have nearly cancelling pole-zero pairs)."
-                if "estimator" in a.runs and (a.runs["estimator"] == "kalman").any() else ""), "",
+                if "estimator" in a.runs and (a.runs["estimator"] == "kalman").any() else "")
+             + (" Runs with `fuel_depletion` also have their loops at the end mass (the `_end` columns: "
+                "m0 exp(-g t / (Isp g0)), the inertia with it); the requirement must hold at both."
+                if "meets_end" in per_loop else ""), "",
              md(per_loop), "",
              "### Margins against outcomes (phase-margin bands)", "", md(a.pm_bands), "",
              "### Margins against outcomes (gain-margin bands)", "", md(a.gm_bands), ""]

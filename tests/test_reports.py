@@ -90,3 +90,22 @@ def test_the_figures_keep_the_compared_cases_apart_and_name_only_what_was_flown(
                                          "weighted_geometric, estimator=none", "weighted_geometric, estimator=kalman"]
     figures.margins_scatter(a, tmp_path)
     assert set(legends["margins_scatter.png"]) <= {"linear", "weighted_geometric", "diverged (at top)"}
+
+
+def test_a_fuel_burning_store_reports_its_margins_at_the_end_mass_too(write_spec, tmp_path):
+    """With fuel_depletion the loops lose margin as the mass falls: the analysis line and the
+    report's margins table give them at the end mass beside the start (MODEL.md, Campaign
+    dispersions); the roll loop's gain margin falls by -20 log10(m_end / m0) = 1.49 dB over 100 s."""
+    from analysis.report import margins_section
+    from pipeline.commands.analyze import analyze_store, headline
+
+    spec = write_spec('[study]\nname = "burn"\nseed = 3\nreplicates = 2\n[simulation]\nduration_s = 100.0\n'
+                      'dynamics_hz = 1000\n[plant]\nfuel_depletion = true\n')
+    run_study(spec, tmp_path / "s", **QUIET)
+    a = analyze_store(tmp_path / "s", jobs=1, say=lambda s: None)
+    line = next(s for s in headline(a) if s.startswith("at the end mass"))
+    assert "roll 0%" not in line and "pitch" in line
+    table = "\n".join(margins_section(a))
+    assert "meets_end" in table and "gm_db_min_end" in table and "the requirement must hold at both" in table
+    roll = a.margins[a.margins["loop"] == "roll"].iloc[0]
+    assert roll["gm_db"] - roll["gm_db_end"] == pytest.approx(1.494, abs=2e-3)

@@ -98,7 +98,7 @@ def crosses_unity(num: np.ndarray, den: np.ndarray, z: np.ndarray) -> np.ndarray
     alone keeps roots as far as 0.1 off the circle, where |L| may be far from 1 (a crossing that
     is not one: python-control's tf path then has none, and a frequency sweep agrees)."""
     on = np.exp(1j * np.angle(z))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a pole on the circle: |L| inf
         return np.abs(np.abs(polyval(num, on) / polyval(den, on)) - 1.0) < UNITY_TOL
 
 
@@ -110,7 +110,8 @@ def crossings(num: np.ndarray, den: np.ndarray, T: np.ndarray) -> dict[str, np.n
     rnum, rden = num[:, ::-1], den[:, ::-1]
     p2 = polymul(den, rden)
     eps = np.finfo(float).eps ** (1 / p2.shape[1])
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # a delayed loop's polynomials have roots far off the circle, where L overflows; the masks drop them
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         zc = roots(polymul(num, rnum) - p2)  # |L| = 1
         near, w = on_circle(zc, T, eps, zero=False)
         keep = near & crosses_unity(num, den, zc)  # eps is loose at high degree: a root near the circle

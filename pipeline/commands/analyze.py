@@ -48,6 +48,10 @@ def headline(result: Analysis) -> list[str]:
     if not m.empty:
         per_loop = m.groupby("loop")["meets_requirement"].mean()
         lines.append("loops meeting GM/PM requirements: " + ", ".join(f"{k} {v:.0%}" for k, v in per_loop.items()))
+        burning = m[m["meets_requirement_end"].notna()] if "meets_requirement_end" in m else m.iloc[:0]
+        if not burning.empty:  # fuel_depletion: the same loops at the end mass
+            per_loop = burning.groupby("loop")["meets_requirement_end"].apply(lambda s: s.astype(bool).mean())
+            lines.append("at the end mass (fuel burnt): " + ", ".join(f"{k} {v:.0%}" for k, v in per_loop.items()))
     return lines
 
 

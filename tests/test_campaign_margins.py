@@ -188,11 +188,23 @@ def test_an_aware_allocation_restores_the_moments_and_a_failure_after_the_flight
         assert loop_margins(loop)["gm_db"] == nominal[name]["gm_db"]
 
 
-def test_fuel_depletion_gives_the_margins_at_the_rocket_equations_end_mass():
-    """m_end = m0 exp(-g t / (Isp g0)): 2000 kg less 316.05 kg after 100 s; J with it, so the
-    attitude gain margin falls by -20 log10(m_end / m0) = 1.49 dB."""
-    r = math.exp(-3.711 * 100.0 / (220.0 * 9.80665))
-    assert 2000.0 * (1.0 - r) == pytest.approx(316.1, abs=0.05)
+def test_fuel_depletion_gives_the_margins_at_the_end_mass_the_flown_vehicle_reaches():
+    """The end mass is the flown vehicle's: a 100 s hover of the canted msl engines burns 334.5 kg
+    (m0 (1 - exp(-g t / (Isp g0 cos 20 deg)))), as the kernel's fuel_kg says to 1e-5; on the
+    circle, with a scaled or a failed engine, within 1e-3. J follows the mass, so the attitude
+    gain margin falls by -20 log10(m_end / m0) = 1.59 dB."""
+    from analysis.margins.phases import end_mass_ratio
+    from pipeline.sim import simulate
+
+    r = math.exp(-3.711 * 100.0 / (220.0 * 9.80665 * math.cos(math.radians(20.0))))
+    assert 2000.0 * (1.0 - r) == pytest.approx(334.5, abs=0.05)
+    for kw, tol in ((dict(trajectory="hover"), 1e-5), (dict(), 1e-3),
+                    (dict(trajectory="hover", engine_out=2, engine_out_s=40.0, allocation="aware"), 1e-5),
+                    (dict(trajectory="hover", thrust_scale=(0.98, 1.02, 1.0, 0.99, 1.01, 1.0, 0.98, 1.02)), 1e-5)):
+        p = RunParams(fuel_depletion=True, dynamics_hz=1000, **kw)
+        flown = 1.0 - simulate(p).metrics["fuel_kg"] / 2000.0
+        assert end_mass_ratio(parameter_values(p)) == pytest.approx(flown, rel=tol), kw
+    r = end_mass_ratio(parameter_values(RunParams(fuel_depletion=True)))  # the default circle's
     runs = pd.DataFrame([{**parameter_values(RunParams(fuel_depletion=f)), "run_id": f"r{f:d}"} for f in (False, True)])
     m = margins_table(runs, jobs=1).set_index(["run_id", "loop"])
     burn, still = m.loc["r1"], m.loc["r0"]

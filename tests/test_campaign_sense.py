@@ -106,11 +106,17 @@ def test_a_20_m_s_wind_puts_the_hover_0_125_m_downwind(controller):
                                [0.0, force / (M * KP_XY), -sag], rtol=0, atol=0.125 * REL)
 
 
-def test_drag_needs_moving_air():
-    """Still air is the paper's vehicle: density and drag area alone change nothing."""
+def test_drag_needs_moving_air_and_a_density_set_in_still_air_is_refused():
+    """Still air is the paper's vehicle, without drag: a density or drag area set there would have
+    no effect, so it is refused naming the key; with a wind it acts."""
+    from pipeline.sim.params import ParamError
+
     p = RunParams(duration_s=5.0, dynamics_hz=1000, sensor_snr_db=50.0)
-    np.testing.assert_equal(simulate(p.replace(air_density_kg_m3=1.2, drag_area_m2=50.0)).metrics,
-                            simulate(p).metrics)
+    for key in ("air_density_kg_m3", "drag_area_m2"):
+        with pytest.raises(ParamError, match=f"{key}: acts only through drag"):
+            p.replace(**{key: 1.2})
+    windy = p.replace(wind_m_s=(0.0, 5.0, 0.0))
+    assert simulate(windy.replace(air_density_kg_m3=0.04)).metrics != simulate(windy).metrics
 
 
 def test_the_gust_has_its_stationary_variance_and_correlation_time():

@@ -95,7 +95,8 @@ def test_the_figures_keep_the_compared_cases_apart_and_name_only_what_was_flown(
 def test_a_fuel_burning_store_reports_its_margins_at_the_end_mass_too(write_spec, tmp_path):
     """With fuel_depletion the loops lose margin as the mass falls: the analysis line and the
     report's margins table give them at the end mass beside the start (MODEL.md, Campaign
-    dispersions); the roll loop's gain margin falls by -20 log10(m_end / m0) = 1.49 dB over 100 s."""
+    dispersions); the roll loop's gain margin falls by -20 log10(m_end / m0) = 1.60 dB over 100 s of
+    the circle (the flown end mass: analysis/margins/phases.py)."""
     from analysis.report import margins_section
     from pipeline.commands.analyze import analyze_store, headline
 
@@ -108,4 +109,4 @@ def test_a_fuel_burning_store_reports_its_margins_at_the_end_mass_too(write_spec
     table = "\n".join(margins_section(a))
     assert "meets_end" in table and "gm_db_min_end" in table and "the requirement must hold at both" in table
     roll = a.margins[a.margins["loop"] == "roll"].iloc[0]
-    assert roll["gm_db"] - roll["gm_db_end"] == pytest.approx(1.494, abs=2e-3)
+    assert roll["gm_db"] - roll["gm_db_end"] == pytest.approx(1.601, abs=2e-3)

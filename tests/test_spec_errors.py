@@ -70,6 +70,7 @@ BAD = [
     (HEAD + "[plant]\nmisalignment_deg = 95.0\n", "plant.misalignment_deg", "below 90"),
     (HEAD + "[environment]\nair_density_kg_m3 = -1\n", "environment.air_density_kg_m3", ">= 0"),
     (HEAD + "[environment]\ngust_tau_s = 0.0\n", "environment.gust_tau_s", "> 0"),
+    (HEAD + "[environment]\ndrag_area_m2 = 5.0\n", "environment.drag_area_m2", "moving air"),
     (HEAD + "[plant]\nthrust_scale = [1.0, 1.0, 1.0]\n", "plant.thrust_scale", "list of 8"),
     (HEAD + "[plant]\nthrust_scale = -0.5\n", "plant.thrust_scale", ">= 0"),
     (HEAD + "[plant]\ncg_offset_m = [0.01, 0.0]\n", "plant.cg_offset_m", "list of 3"),

@@ -46,16 +46,28 @@ def failed_engine(p: dict) -> int:
     return out if out >= 0 and p.get("engine_out_s", 0.0) < p.get("duration_s", math.inf) else -1
 
 
+def delivered(p: dict) -> np.ndarray:
+    """Each flown engine's thrust per newton commanded: its thrust scale, 0 once it has failed."""
+    scale = np.array([p.get(f"thrust_scale_{e}", 1.0) for e in ENGINES])
+    out = failed_engine(p)
+    if out >= 0:
+        scale[out] = 0.0
+    return scale
+
+
 def flown_wrench(p: dict, nominal: EngineSet) -> np.ndarray:
     """The 6 x 8 body force and moment per newton of commanded thrust of each flown engine."""
     cg = np.array([p.get(f"cg_offset_m_{a}", 0.0) for a in POSITION_AXES])
     d = np.array([turned(nominal.directions[i], p.get(f"misalignment_deg_{e}_{MISALIGNMENT_AXES[0]}", 0.0),
                          p.get(f"misalignment_deg_{e}_{MISALIGNMENT_AXES[1]}", 0.0)) for i, e in enumerate(ENGINES)])
-    scale = np.array([p.get(f"thrust_scale_{e}", 1.0) for e in ENGINES])
-    out = failed_engine(p)
-    if out >= 0:
-        scale[out] = 0.0
-    return np.vstack([d.T, np.cross(nominal.positions - cg, d).T]) * scale
+    return np.vstack([d.T, np.cross(nominal.positions - cg, d).T]) * delivered(p)
+
+
+def thrust_per_lift(p: dict, nominal: EngineSet) -> float:
+    """The thrust the flown engines burn per newton of vertical force they make for an axial
+    command: 1 / cos(cant) for the msl engines, more with a scaled or failed engine."""
+    command = allocation(p, nominal)[:, 0]
+    return float(delivered(p) @ command / (flown_wrench(p, nominal) @ command)[2])
 
 
 def allocation(p: dict, nominal: EngineSet) -> np.ndarray:

@@ -29,6 +29,7 @@ ENGINE_COLUMNS = ["engine_radius_m", "engine_height_m", "engine_spread_deg", "en
 FILTER_COLUMNS = ["estimator", "kalman_accel_m_s2", "kalman_ang_accel_rad_s2", "noise_model", "sensor_snr_db",
                   "position_sigma_m", "velocity_sigma_m_s", "angle_sigma_rad", "rate_sigma_rad_s", "trajectory",
                   "radius_m", "period_s", "altitude_m"]
+TRAJECTORY_COLUMNS = ["trajectory", "radius_m", "period_s"]  # of those, what a fuel burn's end mass needs too
 # the campaign's parameters that move the loops (the flown engines, lag, delay, latency, fuel burn), at
 # their defaults in a store of older code that has no such column
 CAMPAIGN_COLUMNS = ["dynamics_hz", "actuator_tau_s", "actuator_delay_s", "sensor_latency_s", "engine_out",
@@ -71,9 +72,10 @@ def plant_rows(runs: pd.DataFrame) -> pd.DataFrame:
     # the flight's length matters only for a failure within it and for the fuel burnt
     valid["duration_s"] = valid["duration_s"].where((valid["engine_out"] >= 0) | valid["fuel_depletion"].astype(bool))
     filtered = runs["estimator"] == "kalman" if "estimator" in runs else pd.Series(False, index=runs.index)
+    burning = valid["fuel_depletion"].astype(bool)  # the trajectory sets the fuel burnt (phases.py)
     for c in FILTER_COLUMNS:
         column = runs[c] if c in runs else pd.Series(None, index=runs.index, dtype=object)
-        valid[c] = column.astype(object).where(filtered, None)
+        valid[c] = column.astype(object).where(filtered | burning if c in TRAJECTORY_COLUMNS else filtered, None)
     return valid
 
 

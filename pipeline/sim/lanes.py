@@ -11,29 +11,31 @@ ever reads another, so a run's numbers do not depend on its batch.
 from __future__ import annotations
 
 W = 8  # lanes per batch
+# Each block of rows starts after the last row of the one before it, so a block is added or grown
+# without renumbering the others.
 
 # the 13 states: position, velocity (inertial), quaternion (scalar first, body to inertial), body rate
 X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, P, Q, R = range(13)
 # held over each step: body-frame engine force and torque, and the sum of the thrusts (fuel)
-FX, FY, FZ, TX, TY, TZ, THRUST = range(13, 20)
+FX, FY, FZ, TX, TY, TZ, THRUST = range(R + 1, R + 8)
 # the true plant: 1/m, 1/J per axis, the gyroscopic differences, gravity
-INV_M, INV_JX, INV_JY, INV_JZ, JZ_JY, JX_JZ, JY_JX, GRAVITY = range(20, 28)
+INV_M, INV_JX, INV_JY, INV_JZ, JZ_JY, JX_JZ, JY_JX, GRAVITY = range(THRUST + 1, THRUST + 9)
 # the desired position as a uniform circle about (0, 0, h0): (cos, sin) of the phase, advanced one
 # fixed rotation per step and set exactly at every attitude update
-RADIUS, ALTITUDE, COS_STEP, SIN_STEP, COS, SIN = range(28, 34)
+RADIUS, ALTITUDE, COS_STEP, SIN_STEP, COS, SIN = range(GRAVITY + 1, GRAVITY + 7)
 # divergence limits
-COS_TILT_LIMIT, ERROR2_LIMIT = range(34, 36)
+COS_TILT_LIMIT, ERROR2_LIMIT = range(SIN + 1, SIN + 3)
 # the run's metrics so far; STATUS 0 while it flies, then the code of its divergence; STEPS flown
-SQ_X, SQ_Y, SQ_Z, MAX_ERROR2, MIN_COS_TILT, LAST_ERROR2, FUEL, STATUS, STEPS = range(36, 45)
+SQ_X, SQ_Y, SQ_Z, MAX_ERROR2, MIN_COS_TILT, LAST_ERROR2, FUEL, STATUS, STEPS = range(ERROR2_LIMIT + 1, ERROR2_LIMIT + 10)
 # process noise (MODEL.md, noise models): 1 when it is on; the relative level and the absolute sigma
 # (-1: unset) of position, velocity and body rate
-PROCESS, REL_POS, REL_VEL, REL_RATE, ABS_POS, ABS_VEL, ABS_RATE = range(45, 52)
+PROCESS, REL_POS, REL_VEL, REL_RATE, ABS_POS, ABS_VEL, ABS_RATE = range(STEPS + 1, STEPS + 8)
 # the engines (MODEL.md, Campaign dispersions): each engine's delivered command (scaled, zero once it
 # has failed) and its thrust (the first-order lag's state; the command itself without a lag), the
 # lag's factors over a step (exp(-dt/tau) for the state, tau/dt (1 - exp(-dt/tau)) for the step's
 # mean; 0 without a lag), and the flown force direction and torque per newton, engine j at rows
 # DIRECTION + 3 j ... and ARM + 3 j ...
-CMD = 52  # 8 rows
+CMD = ABS_RATE + 1  # 8 rows
 THR = CMD + 8  # 8 rows
 LAG_HOLD, LAG_MEAN = THR + 8, THR + 9
 DIRECTION = THR + 10  # 24 rows

@@ -213,6 +213,9 @@ class ParamError(ValueError):
         self.message = message
 
 
+PARAM_DEFAULTS = {f.name: f.default for f in fields(RunParams)}
+
+
 def parameter_fields() -> dict[str, Any]:
     """The spec parameters (every field but the seed), by name."""
     return {f.name: f for f in fields(RunParams) if f.metadata["table"] is not None}
@@ -256,6 +259,11 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
                  "air_density_kg_m3", "drag_area_m2"):
         value = getattr(p, name)
         need(_finite(value) and value >= 0, name, f"must be a finite number >= 0, got {value!r}")
+    still = isinstance(p.wind_m_s, tuple) and all(w == 0.0 for w in p.wind_m_s) and p.gust_sigma_m_s == 0.0
+    for name in ("air_density_kg_m3", "drag_area_m2"):
+        need(not still or getattr(p, name) == PARAM_DEFAULTS[name], name,
+             "acts only through drag, which the vehicle feels only in moving air: set wind_m_s or "
+             "gust_sigma_m_s too (in still air the run is the paper's vehicle, without drag)")
     need(_finite(p.gust_tau_s) and p.gust_tau_s > 0, "gust_tau_s", f"must be a finite number > 0, got {p.gust_tau_s!r}")
     need(isinstance(p.fuel_depletion, bool), "fuel_depletion", f"must be true or false, got {p.fuel_depletion!r}")
     need(p.allocation in ALLOCATIONS, "allocation",

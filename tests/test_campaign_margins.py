@@ -230,15 +230,19 @@ def smallest_delay_margin(law: str) -> float:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law", ["linear", "geometric", "weighted_geometric"])
-def test_a_delay_below_the_smallest_delay_margin_flies_stable_and_one_above_it_does_not(law):
+@pytest.mark.parametrize("split", [(1.0, 0.0), (0.0, 1.0), (0.4, 0.6)], ids=["delay", "latency", "both"])
+def test_a_delay_below_the_smallest_delay_margin_flies_stable_and_one_above_it_does_not(law, split):
     """MODEL.md's check, by the flown vehicle: check-margins' test hover (600 s, excited by thruster
     noise, judged by the growth of its errors' spread: analysis/margins/flown.py) holds with 0.8 x
     the smallest delay margin of the nominal loops (the attitude loops', 0.29 s) and loses
-    stability with 1.25 x it."""
+    stability with 1.25 x it, whether the delay is the engines' (actuator_delay_s), the sensors'
+    (sensor_latency_s) or shared between them: the loops see their sum."""
     from analysis.margins.flown import fly, hover_flight
 
     D = smallest_delay_margin(law)
     assert D == pytest.approx(0.2914, abs=1e-3)
-    below, above = fly([hover_flight(RunParams(controller=law, actuator_delay_s=f * D)) for f in (0.8, 1.25)])
+    actuator, sensor = split
+    below, above = fly([hover_flight(RunParams(controller=law, actuator_delay_s=f * D * actuator,
+                                               sensor_latency_s=f * D * sensor)) for f in (0.8, 1.25)])
     assert not below.lost, below.why
     assert above.lost

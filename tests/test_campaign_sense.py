@@ -122,7 +122,9 @@ def test_drag_needs_moving_air_and_a_density_set_in_still_air_is_refused():
 def test_the_gust_has_its_stationary_variance_and_correlation_time():
     """w+ = a w + sigma sqrt(1 - a^2) n with a = exp(-h / tau): a stationary first-order Gauss-Markov
     process has variance sigma^2 and autocorrelation exp(-lag / tau), 1/e at lag tau. 400 000
-    samples (h = 0.1 s, tau = 2 s) estimate the variance to 1% and the correlations to 0.1%."""
+    samples (h = 0.1 s, tau = 2 s) estimate the variance with a standard error of 1% (the test
+    allows 4), the lag-1 correlation with 0.0005 (allowed 0.002) and the lag-tau one with ~0.007
+    (allowed 0.01); the draw is seeded, so the test is deterministic."""
     sigma, tau, h, n = 2.0, 2.0, 0.1, 400_000
     a = math.exp(-h / tau)
     z = np.random.default_rng(7).standard_normal(n)

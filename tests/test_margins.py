@@ -165,6 +165,18 @@ def swept_crossover(loop, n=100_000) -> tuple[float, float, float]:
     return (*best, float(np.min(1.0 / np.abs(1.0 / (1.0 + L) - 0.5))))
 
 
+def swept_phase_crossings(loop, n=100_000) -> np.ndarray:
+    """|L| at every phase crossover (L real and negative) of a dense log sweep of L(e^{jwT}) up to
+    the Nyquist frequency, each sign change of Im L refined linearly."""
+    w = np.geomspace(1e-5, math.pi / loop.T, n)
+    res = np.exp(1j * w * loop.T)[:, None, None] * np.eye(len(loop.A)) - loop.A
+    L = (loop.K @ np.linalg.solve(res, np.broadcast_to(loop.B, (n, len(loop.A), 1))))[:, 0, 0]
+    i = np.flatnonzero(np.sign(L.imag[:-1]) != np.sign(L.imag[1:]))
+    f = L.imag[i] / (L.imag[i] - L.imag[i + 1])
+    at = L[i] + f * (L[i + 1] - L[i])
+    return np.abs(at[at.real < 0])
+
+
 def assert_same_margins(fast: dict, lib: dict, where: str, loop=None) -> None:
     """The batched margins of a loop against python-control's (compute.loop_margins). Where the
     two phase margins differ, a dense frequency sweep of ``loop`` decides: the batched one must be
@@ -197,6 +209,11 @@ def assert_same_margins(fast: dict, lib: dict, where: str, loop=None) -> None:
     a, b = fast["gm_db_control"], lib["gm_db_control"]
     if math.isfinite(b) and b > -100:
         assert a == pytest.approx(b, abs=0.01), (where, "gm_db_control", a, b)
+    elif b == math.inf and math.isfinite(a) and a > -100 and loop is not None:
+        # python-control found its polynomial route inaccurate and fell back to a frequency response
+        # that misses this phase crossover: a dense sweep must have it at the batched gain
+        gains = swept_phase_crossings(loop)
+        assert np.any(np.isclose(gains, 10.0 ** (-a / 20.0), rtol=1e-3)), (where, "gm_db_control", a, gains)
     else:  # the library's documented pitfall (a round-off gain at z = 1, or inf): the pitfall here too
         assert a == math.inf or a < -100, (where, "gm_db_control", a, b)
 
@@ -239,6 +256,7 @@ def test_batched_margins_agree_with_python_control_over_the_gain_grid():
 
 @settings(max_examples=60, deadline=None)
 @example("geometric", 1.5, 1.5, 1.0, 1.0, 0.0625, 1.0, 1.0, 1.0, 0.01, 0.0)  # a root near the circle, no crossing
+@example("linear", 1.125, 1.0, 1.25, 1.0, 0.875, 0.25, 1.0, 1.0, 0.01, 0.0)  # the library's poly route gives up
 @given(st.sampled_from(["linear", "geometric", "weighted_geometric"]), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
        st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0),
        st.floats(0.5, 3.0), st.sampled_from([0.0, 0.01, 0.05]), st.sampled_from([0.0, 0.05, 0.3]))

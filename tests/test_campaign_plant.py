@@ -49,7 +49,8 @@ def final_offset(r) -> np.ndarray:
 
 
 # simulate(RunParams(controller=c, duration_s=20, sensor_snr_db=60, thruster_snr_db=60)), recorded
-# from the code before the campaign's plant effects (commit 45331af)
+# from the code before any of the campaign's effects (commit 45331af): every effect at its default
+# must leave them bit for bit
 BEFORE = {
     "linear": {'mse_x': 0.11403856845633392, 'mse_y': 1.0673024390247452, 'mse_z': 0.011261428570573813,
                'max_tilt_deg': 21.238093794154942, 'sat_frac': 0.0, 'fuel_kg': 74.34383987224359,

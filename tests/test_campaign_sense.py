@@ -25,35 +25,12 @@ SETTLE_S, REL = 40.0, 1e-4
 NO_CONTROL = dict(controller="linear", trajectory="hover", kp_xy=0.0, kd_xy=0.0, kp_z=0.0, kd_z=0.0,
                   kp_att=0.0, kd_att=0.0, kp_yaw=0.0, kd_yaw=0.0)  # u1 = m g, no moments: a free flight
 
-# simulate(RunParams(controller=c, duration_s=20, sensor_snr_db=60, thruster_snr_db=60)).metrics,
-# recorded before the campaign's sensor and environment effects were built
-BEFORE = {
-    "linear": {'mse_x': 0.11403856845633392, 'mse_y': 1.0673024390247452, 'mse_z': 0.011261428570573813,
-               'max_tilt_deg': 21.238093794154942, 'sat_frac': 0.0, 'fuel_kg': 74.34383987224359,
-               'max_err_m': 2.87328759059344, 'final_err_m': 0.5534416102517806, 'osc_tilt_deg': math.nan,
-               't_end_s': 20.0},
-    "geometric": {'mse_x': 0.1420060110492186, 'mse_y': 1.1592418870544172, 'mse_z': 0.0022629803797334907,
-                  'max_tilt_deg': 20.411017955639014, 'sat_frac': 0.0, 'fuel_kg': 74.32236325753439,
-                  'max_err_m': 2.9365002609919064, 'final_err_m': 0.5682614630247106, 'osc_tilt_deg': math.nan,
-                  't_end_s': 20.0},
-    "weighted_geometric": {'mse_x': 0.14182322264640362, 'mse_y': 1.1536021367868823,
-                           'mse_z': 0.0015824117712028396, 'max_tilt_deg': 20.631724892664597, 'sat_frac': 0.0,
-                           'fuel_kg': 74.32881482090082, 'max_err_m': 2.9344219937899982,
-                           'final_err_m': 0.5681891358975869, 'osc_tilt_deg': math.nan, 't_end_s': 20.0},
-}
-
 
 def settled(controller: str, **changes) -> np.ndarray:
     """Where a hover at (0, 0, 20) ends after SETTLE_S, relative to its point."""
     p = RunParams(controller=controller, trajectory="hover", duration_s=SETTLE_S, dynamics_hz=1000, **changes)
     last = simulate(p, trace_hz=10).trace.iloc[-1]
     return np.array([last.x, last.y, last.z - 20.0])
-
-
-@pytest.mark.parametrize("controller", CONTROLLERS)
-def test_at_their_defaults_the_effects_change_no_number(controller):
-    r = simulate(RunParams(controller=controller, duration_s=20, sensor_snr_db=60, thruster_snr_db=60))
-    np.testing.assert_equal(r.metrics, BEFORE[controller])  # bit for bit, NaN equal to NaN
 
 
 def test_a_still_lane_flies_its_own_numbers_beside_windy_gusty_late_and_biased_ones():

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.sim.engines import EngineSet
-from pipeline.vocabulary import ENGINES, MISALIGNMENT_AXES, POSITION_AXES
+from pipeline.sim.engines import N_ENGINES, EngineSet
+from pipeline.sim.params import stored_columns
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,19 @@ def turned(d: np.ndarray, about_x_deg: float, about_y_deg: float) -> np.ndarray:
     return Ry @ Rx @ d
 
 
+def vector(p: dict, name: str, default: float) -> np.ndarray:
+    """A vector parameter's elements from a run's stored columns (``params.stored_columns``), its
+    default where a store of older code has no such column."""
+    return np.array([float(p.get(c, default)) for c in stored_columns(name)])
+
+
+def gain_ratios(p: dict, eff: Effectiveness) -> tuple[list[float], float]:
+    """The loops' plant gains over the nominal: each attitude axis's moment effectiveness times
+    J_nom / J_true, and the axial effectiveness times m_nom / m_true."""
+    j_ratio = [m / p[c] for m, c in zip(eff.moments, stored_columns("inertia_scale"))]
+    return j_ratio, eff.axial / p["mass_scale"]
+
+
 def failed_engine(p: dict) -> int:
     """The engine that fails within the run's flight, -1 for none."""
     out = int(p.get("engine_out", -1))
@@ -48,7 +61,7 @@ def failed_engine(p: dict) -> int:
 
 def delivered(p: dict) -> np.ndarray:
     """Each flown engine's thrust per newton commanded: its thrust scale, 0 once it has failed."""
-    scale = np.array([p.get(f"thrust_scale_{e}", 1.0) for e in ENGINES])
+    scale = vector(p, "thrust_scale", 1.0)
     out = failed_engine(p)
     if out >= 0:
         scale[out] = 0.0
@@ -57,9 +70,9 @@ def delivered(p: dict) -> np.ndarray:
 
 def flown_wrench(p: dict, nominal: EngineSet) -> np.ndarray:
     """The 6 x 8 body force and moment per newton of commanded thrust of each flown engine."""
-    cg = np.array([p.get(f"cg_offset_m_{a}", 0.0) for a in POSITION_AXES])
-    d = np.array([turned(nominal.directions[i], p.get(f"misalignment_deg_{e}_{MISALIGNMENT_AXES[0]}", 0.0),
-                         p.get(f"misalignment_deg_{e}_{MISALIGNMENT_AXES[1]}", 0.0)) for i, e in enumerate(ENGINES)])
+    cg = vector(p, "cg_offset_m", 0.0)
+    eps = vector(p, "misalignment_deg", 0.0).reshape(N_ENGINES, 2)
+    d = np.array([turned(nominal.directions[i], *eps[i]) for i in range(N_ENGINES)])
     return np.vstack([d.T, np.cross(nominal.positions - cg, d).T]) * delivered(p)
 
 
@@ -83,9 +96,9 @@ def allocation(p: dict, nominal: EngineSet) -> np.ndarray:
 
 def is_nominal(p: dict) -> bool:
     """True when the flown engines are the nominal ones (every campaign engine parameter at its default)."""
-    return (failed_engine(p) < 0 and all(p.get(f"thrust_scale_{e}", 1.0) == 1.0 for e in ENGINES)
-            and all(p.get(f"cg_offset_m_{a}", 0.0) == 0.0 for a in POSITION_AXES)
-            and all(p.get(f"misalignment_deg_{e}_{a}", 0.0) == 0.0 for e in ENGINES for a in MISALIGNMENT_AXES))
+    return (failed_engine(p) < 0 and bool(np.all(vector(p, "thrust_scale", 1.0) == 1.0))
+            and bool(np.all(vector(p, "cg_offset_m", 0.0) == 0.0))
+            and bool(np.all(vector(p, "misalignment_deg", 0.0) == 0.0)))
 
 
 def effectiveness(p: dict, nominal: EngineSet) -> Effectiveness:

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from analysis.margins.actuation import NONE, Actuation, run_actuation, sampled
-from analysis.margins.effectiveness import effectiveness
+from analysis.margins.effectiveness import effectiveness, gain_ratios
 from analysis.margins.hover import LateralPlant, engines, lateral_plant
 from analysis.margins.loops import Loop, double_integrator, sampled_lateral, with_integral
 from analysis.margins.loops import lateral as raw_lateral
@@ -185,8 +185,7 @@ def filtered_loops(p: dict) -> dict[str, Loop]:
     """The six loops of a run that flies the filter, from its stored columns."""
     eff = effectiveness(p, engines(p))
     act = run_actuation(p)
-    j_ratio = [m / p[f"inertia_scale_{a}"] for m, a in zip(eff.moments, ("xx", "yy", "zz"))]
-    m_ratio = eff.axial / p["mass_scale"]
+    j_ratio, m_ratio = gain_ratios(p, eff)
     T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]
     r_pos, r_vel, r_ang, r_rate = nominal_variances(p)
     K_pos = steady_gain(T_att, p["kalman_accel_m_s2"], r_pos, r_vel)

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.signal import cont2discrete
 
 from analysis.margins.actuation import NONE, Actuation, padded, run_actuation, sampled
-from analysis.margins.effectiveness import effectiveness
+from analysis.margins.effectiveness import effectiveness, gain_ratios
 from analysis.margins.gain import spectral_radius
 from analysis.margins.hover import LateralPlant, engines, lateral_plant
 
@@ -112,8 +112,7 @@ def raw_loops(p: dict[str, float]) -> dict[str, Loop]:
     (nominal values, scales, gains, rates; the flown engines' effectiveness, lag and delay)."""
     eff = effectiveness(p, engines(p))
     act = run_actuation(p)
-    j_ratio = [m / p[f"inertia_scale_{a}"] for m, a in zip(eff.moments, ("xx", "yy", "zz"))]
-    m_ratio = eff.axial / p["mass_scale"]
+    j_ratio, m_ratio = gain_ratios(p, eff)
     T_att, T_pos = 1.0 / p["attitude_hz"], 1.0 / p["position_hz"]
     return {
         "roll": double_integrator(j_ratio[0], p["kp_att"], p["kd_att"], T_att, act=act),

@@ -15,7 +15,7 @@ import math
 from analysis.margins.effectiveness import failed_engine, thrust_per_lift
 from analysis.margins.hover import engines
 from pipeline.sim.flight import G0
-from pipeline.vocabulary import INERTIA_AXES
+from pipeline.sim.params import stored_columns
 
 
 def burns_fuel(p: dict) -> bool:
@@ -36,5 +36,4 @@ def end_mass_ratio(p: dict) -> float:
 def at_end(p: dict) -> dict:
     """The run's columns with the true mass and inertia at the end of its flight."""
     r = end_mass_ratio(p)
-    return {**p, "mass_scale": p["mass_scale"] * r, **{f"inertia_scale_{a}": p[f"inertia_scale_{a}"] * r
-                                                        for a in INERTIA_AXES}}
+    return {**p, "mass_scale": p["mass_scale"] * r, **{c: p[c] * r for c in stored_columns("inertia_scale")}}

@@ -13,15 +13,14 @@ from threadpoolctl import threadpool_limits
 from analysis.margins.batched import many_margins
 from analysis.margins.linearise import run_loops
 from analysis.margins.phases import at_end, burns_fuel
-from pipeline.sim.params import ELEMENTS, RunParams
+from pipeline.sim.params import RunParams, stored_columns
 from pipeline.store.row import parameter_values
-from pipeline.vocabulary import INERTIA_AXES
 
 # The run columns the linearised loops depend on: the controller by its law only (the geometric
 # laws linearise alike), the nominal vehicle and the engines for the canted engines' lateral force
-PLANT_COLUMNS = [*(f"inertia_scale_{a}" for a in INERTIA_AXES), "mass_scale", "attitude_hz", "position_hz",
+PLANT_COLUMNS = [*stored_columns("inertia_scale"), "mass_scale", "attitude_hz", "position_hz",
                  "gravity_m_s2", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "kp_z", "kd_z", "kp_xy", "kd_xy", "ki_xy",
-                 "ki_z", "controller", "mass_kg", *(f"inertia_kg_m2_{a}" for a in INERTIA_AXES), "engine_geometry"]
+                 "ki_z", "controller", "mass_kg", *stored_columns("inertia_kg_m2"), "engine_geometry"]
 # the engine geometry's own columns: the msl numbers, or a custom geometry's rows (empty for msl)
 ENGINE_COLUMNS = ["engine_radius_m", "engine_height_m", "engine_spread_deg", "engine_cant_deg",
                   "engine_positions_m", "engine_directions"]
@@ -34,8 +33,7 @@ TRAJECTORY_COLUMNS = ["trajectory", "radius_m", "period_s"]  # of those, what a 
 # their defaults in a store of older code that has no such column
 CAMPAIGN_COLUMNS = ["dynamics_hz", "actuator_tau_s", "actuator_delay_s", "sensor_latency_s", "engine_out",
                     "engine_out_s", "allocation", "fuel_depletion", "duration_s", "isp_s",
-                    *(f"{name}_{e}" for name in ("thrust_scale", "misalignment_deg", "cg_offset_m")
-                      for e in ELEMENTS[name])]
+                    *(c for name in ("thrust_scale", "misalignment_deg", "cg_offset_m") for c in stored_columns(name))]
 CAMPAIGN_DEFAULTS = {c: parameter_values(RunParams())[c] for c in CAMPAIGN_COLUMNS}
 PLANTS_PER_PROCESS = 2000  # fewer plants take under a second in this process: no worker start-up to pay
 FILTERED_PER_PROCESS = 25  # a plant that flies the filter costs ~0.1 s (its lateral loops' frequency response)

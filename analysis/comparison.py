@@ -29,8 +29,9 @@ from pipeline.spec.load import load_spec
 from pipeline.spec.study import Spec
 from pipeline.vocabulary import METRICS
 
+# after the case columns: compare.csv's columns (docs/spec.md, "Comparing and verifying"), then the EXTRA ones
 COLUMNS = ["metric", "base_mean", "cand_mean", "diff", "diff_lo", "diff_hi", "paired", "n_pairs", "p_fail_base",
-           "p_fail_cand", "p_fail_diff_lo", "p_fail_diff_hi"]  # STUDIES.md's, after the case columns
+           "p_fail_cand", "p_fail_diff_lo", "p_fail_diff_hi"]
 EXTRA = ["present", "n_base", "n_cand", "p_fail_diff", "runs_base", "runs_cand", "fail_base_only",
          "fail_cand_only", "mcnemar_p", "base_version", "cand_version"]
 

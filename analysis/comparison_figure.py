@@ -19,7 +19,8 @@ BETTER, WORSE, NEITHER = "tab:green", "tab:red", "0.4"  # every metric and P(fai
 
 def case_labels(table: pd.DataFrame, cols: list[str]) -> list[str]:
     """One short label per row: its case values."""
-    return [", ".join(f"{v}" for v in row) or "(single case)" for row in table[cols].itertuples(index=False)]
+    rows = table[cols].astype(object).to_numpy().tolist()  # ints stay ints; rows even with no column
+    return [", ".join(f"{v}" for v in row) or "(single case)" for row in rows]
 
 
 def colour(lo: float, hi: float) -> str:

@@ -56,7 +56,9 @@ def not_a_sample(summ: pd.DataFrame) -> pd.DataFrame:
     estimates = [c for c in summ if c.endswith(("_lo", "_hi", "_tol_95_95", "_mean", "_std", "_median", "_p95",
                                                 "_p99"))
                  or c in ("p_fail", "p_diverge", "success_lower_95") or c.startswith("claim_")]
-    return summ.assign(**{c: math.nan for c in estimates}, random=False, random_sample=False)
+    blank = pd.DataFrame(math.nan, index=summ.index, columns=estimates)  # in one block: the metrics make hundreds
+    kept = pd.concat([summ.drop(columns=estimates), blank], axis=1)[list(summ.columns)]
+    return kept.assign(random=False, random_sample=False, mean_no_interval="")
 
 
 def stopping_table(spec: Spec, runs: pd.DataFrame) -> pd.DataFrame:

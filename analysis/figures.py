@@ -190,7 +190,8 @@ def margins_scatter(a: Analysis, folder: Path) -> Path | None:
         div = d[d["status"] == "diverged"]
         ax.scatter(div["pm_deg"], np.full(len(div), np.nanmax(d[metric]) if len(d) else 1), marker="x",
                    color="red", s=12, label="diverged (at top)")
-        ax.axvline(a.requirements.get("pm_deg_min", 30.0), color="k", lw=0.8, ls=":")
+        if "pm_deg_min" in a.requirements:
+            ax.axvline(a.requirements["pm_deg_min"], color="k", lw=0.8, ls=":")
         ax.set(xlabel=f"{loop} loop phase margin (deg)", ylabel=metric, yscale="log")
         ax.legend(fontsize=7)
     return save(fig, folder / "margins_scatter.png")

@@ -4,7 +4,7 @@ requirement's verdict (`pipeline report STORE --baseline BASE`)."""
 from __future__ import annotations
 
 from analysis.comparison import Comparison, failures_view, means_view, notes
-from analysis.report import md
+from analysis.cells import md
 from analysis.verification import Verification, verdicts_view
 
 
@@ -18,7 +18,11 @@ def comparison_section(result: Comparison, figure: str) -> list[str]:
 
 def verification_section(result: Verification) -> list[str]:
     """Every requirement's verdict with its bound and confidence (verification.csv)."""
+    listed = result.unjudged + result.gate_notes()
     return (["## Verification", "", result.headline() + ". Reliability by exact one-sided Clopper-Pearson bounds "
              "(or the design's own verdict), each metric requirement by the 95%-coverage tolerance bound over "
-             "every run, each margin requirement by the worst run's loop.", "", md(verdicts_view(result)), ""]
-            + [f"- {line}" for line in result.unjudged] + ([""] if result.unjudged else []))
+             "every run, each margin requirement by the worst run's loop. `kind` is what each bound is: exact, "
+             "conservative (a union over a sequential design's looks), approximate (a [rare_event] interval: no "
+             "confidence, its measured coverage in verification.csv's `coverage`), a fact (one run, a "
+             "counterexample) or a search (no probability).", "", md(verdicts_view(result)), ""]
+            + [f"- {line}" for line in listed] + ([""] if listed else []))

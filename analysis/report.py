@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import pandas as pd
 
+from analysis.cells import fmt, md, with_interval
+from analysis.landing_report import landing_section
 from analysis.tables import Analysis
+from pipeline.inference.rare_coverage import MEASURED
 from pipeline.store.store import atomic_write_bytes
 from pipeline.vocabulary import POSITION_AXES
 
@@ -18,39 +20,15 @@ OPTION_METRICS = ("mse_x", "mse_z", "fuel_kg", "max_tilt_deg")
 """The metrics the report's options section shows (options.csv has BOUGHT): a chosen subset."""
 
 
-def fmt(v: object) -> str:
-    """A table cell: 4 significant digits for floats, 'none' for an infinite SNR."""
-    if isinstance(v, float):
-        if math.isnan(v):
-            return ""
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return f"{v:.4g}"
-    return str(v)
-
-
-def md(df: pd.DataFrame) -> str:
-    """A DataFrame as a markdown table (tabulate)."""
-    return df.map(fmt).to_markdown(index=False) if not df.empty else "(none)"
-
-
-def with_interval(df: pd.DataFrame, col: str, lo: str, hi: str, name: str) -> pd.Series:
-    """'mean [lo, hi]' strings; the value alone where there is no interval (one experiment)."""
-    def cell(m: object, a: object, b: object) -> str:
-        if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
-            return fmt(m)
-        return f"{fmt(m)} [{fmt(a)}, {fmt(b)}]"
-
-    return pd.Series([cell(m, a, b) for m, a, b in zip(df[col], df[lo], df[hi])], index=df.index, name=name)
-
-
 def summary_section(a: Analysis) -> list[str]:
     """Outcomes and errors per case, failure probabilities with exact intervals."""
     s = a.summary
     t = s[a.case_cols or ["case_id"]].copy()
     t["random"], t["n"], t["ok"], t["diverged"] = s["random"], s["n"], s["n_ok"], s["n_diverged"]
+    if s["n_no_touchdown"].sum():
+        t["no touchdown"] = s["n_no_touchdown"]
     for m in SUMMARY_METRICS:
-        t[f"{m} mean [95% t CI]"] = with_interval(s, f"{m}_mean", f"{m}_mean_lo", f"{m}_mean_hi", m)
+        t[f"{m} mean [95% t CI]"] = with_interval(s, f"{m}_mean", f"{m}_mean_lo", f"{m}_mean_hi", m, s["random"])
     t["mse_z 95/95 upper bound"] = s["mse_z_tol_95_95"].map(fmt)
     t["P(fail) [95% exact]"] = with_interval(s, "p_fail", "p_fail_lo", "p_fail_hi", "p_fail")
     t["success >= (95%, one-sided)"] = s["success_lower_95"].map(fmt)
@@ -71,8 +49,10 @@ def summary_section(a: Analysis) -> list[str]:
             f"Clopper-Pearson intervals. A zero-failure claim of 99.73% success at 90% confidence needs "
             f"{need} runs without a failure; {claims} of {len(s)} cases make it. A case with no random "
             "input (random = False: no dispersion, no noise) is one experiment: it is run once and its "
-            "values carry no interval. The 95/95 upper bound is the order statistic that covers 95% of "
-            "runs with 95% confidence (Wilks; empty below 59 runs, inf when it falls on a run that did not "
+            "values carry no interval. A metric whose runs in a random case all gave the same value has its "
+            "mean and [no interval] (`mean_no_interval` in summary.csv): equal values of a random sample do not "
+            "make its mean known, and a t interval of zero width would claim they do. The 95/95 upper bound "
+            "is the order statistic that covers 95% of runs with 95% confidence (Wilks; empty below 59 runs, inf when it falls on a run that did not "
             "end ok; `<metric>_tol_95_95` in summary.csv)."
             + (f" Not judged: the ok runs on which {', '.join(unjudged)} could not be judged, their metric "
                "being empty (osc_tilt_deg below 40 s of flight); they count as neither passes nor failures of "
@@ -88,7 +68,10 @@ def failure_section(a: Analysis) -> list[str]:
         return []
     top = f.sort_values("ks_stat", ascending=False).head(12)
     lines = ["## Failure drivers (two-sample Kolmogorov-Smirnov, failed against passed runs)", "",
-             md(top[[*a.case_cols, "parameter", "ks_stat", "p_value", "n_fail", "n_pass"]]), ""]
+             "p_holm is each test's p-value Holm-adjusted over its case's parameters (a case asks one question "
+             "per dispersed parameter; the unadjusted p_value is in failure_drivers.csv): a parameter separates "
+             "failed from passed runs at family-wise level a where p_holm <= a.", "",
+             md(top[[*a.case_cols, "parameter", "ks_stat", "p_holm", "n_fail", "n_pass"]]), ""]
     q = a.quintiles
     if not q.empty:
         t = q[[*a.case_cols, "parameter", "quintile", "n"]].copy()
@@ -121,10 +104,15 @@ def rare_event_section(a: Analysis) -> list[str]:
     if t.empty:
         return []
     shown = t.copy()
-    shown["P(fail) [95%]"] = with_interval(t, "p_fail", "ci_lo", "ci_hi", "p")
+    shown["P(fail) [approximate 95%]"] = with_interval(t, "p_fail", "ci_lo", "ci_hi", "p")
+    method = t["method"].iloc[0]
+    measured = (f" The interval is approximate, not exact: it held the truth in {MEASURED[method]}; "
+                "`pipeline verify` states that coverage instead of a confidence, and `--strict` does not pass a "
+                "verdict on it unless `[verify] accept_approximate = true`.")
     cases = [c for c in a.case_cols if c in shown]
     if t["method"].iloc[0] == "importance":
-        cols = cases + ["failure", "P(fail) [95%]", "cov", "n_independent", "n_runs", "design_point", "beta", "note"]
+        cols = cases + ["failure", "P(fail) [approximate 95%]", "cov", "n_independent", "n_runs", "design_point",
+                        "beta", "note"]
         return ["## Rare event (importance sampling around every design point, OpenTURNS)", "",
                 "Level 0 searches the failure set's most likely points (MultiFORM: Cobyla in the standard space, "
                 "noise fixed), a point per region it finds, until a search finds no new one; level 1 draws runs "
@@ -132,16 +120,18 @@ def rare_event_section(a: Analysis) -> list[str]:
                 "noise, and weighs them by the true density. beta is a design point's distance from the nominal "
                 "in standard deviations. The interval is the normal one of the weighted mean over the "
                 "n_independent samples. A search that runs out of its budget before it has looked for every "
-                "region gives no estimate: a region it missed would make the interval too tight.", "",
+                "region gives no estimate: a region it missed would make the interval too tight." + measured, "",
                 md(shown[cols]), ""]
-    cols = cases + ["failure", "P(fail) [95%]", "cov", "n_independent", "levels", "n_runs", "thresholds", "note"]
+    cols = cases + ["failure", "P(fail) [approximate 95%]", "cov", "n_independent", "levels", "n_runs", "thresholds",
+                    "note"]
     return ["## Rare event (subset simulation, OpenTURNS)", "",
             "n_independent independent subset simulations per case: each level keeps the p0 fraction of runs "
             "nearest to failure and grows Markov chains from them, and the thresholds (each replication's, "
             "between bars) are the metric values each level conditioned on, ending at the failure threshold. "
             "The estimate is the replications' mean, and its interval comes from their spread (lognormal, "
             "Student t): the replications are independent, where a subset simulation's levels and chains are "
-            "not. An empty P(fail) with an upper end means the levels ran out first: P(fail) is below it.", "",
+            "not. An empty P(fail) is no estimate, and its note says why; where every replication's levels fell "
+            "below p0^max_levels first, that is where they stopped, no confidence bound on P(fail)." + measured, "",
             md(shown[cols]), ""]
 
 
@@ -215,7 +205,10 @@ def margins_section(a: Analysis) -> list[str]:
     m = a.margins
     if m.empty:
         return []
-    gm_min, pm_min = a.requirements.get("gm_db_min", 6.0), a.requirements.get("pm_deg_min", 30.0)
+    gm_min, pm_min = a.requirements.get("gm_db_min"), a.requirements.get("pm_deg_min")
+    required = ", ".join(["stable"] + ([f"GM >= {gm_min:g} dB, a lower gain margin (integral action) <= "
+                                        f"-{gm_min:g} dB where there is one"] if gm_min is not None else [])
+                         + ([f"PM >= {pm_min:g} deg"] if pm_min is not None else []))
     per_loop = m.groupby("loop").agg(
         runs=("run_id", "size"), stable=("stable", "mean"), meets=("meets_requirement", "mean"),
         gm_db_median=("gm_db", "median"), gm_db_min=("gm_db", "min"), gm_low_db_max=("gm_low_db", "max"),
@@ -232,12 +225,14 @@ def margins_section(a: Analysis) -> list[str]:
     lines = ["## Linearised stability margins", "",
              f"Each run's loops about hover (roll, pitch, yaw, z; x and y per law, with the canted engines' "
              f"lateral force and the 10 Hz attitude loop lifted exactly to 2 Hz), sampled with a zero-order "
-             f"hold and broken at the plant input. Requirement: stable, GM >= {gm_min:g} dB, a lower gain "
-             f"margin (integral action) <= -{gm_min:g} dB where there is one, PM >= {pm_min:g} deg. The gain "
+             f"hold and broken at the plant input. Requirement (`meets`): {required}. The gain "
              "margins reported (gm_db, and gm_low_db below gain 1) are the gain factors at which the closed "
              "loop's spectral radius reaches 1 (bisection); python-control's `stability_margins` value is "
              "shown beside it (gm_db_control): for the loops whose phase crosses -180 deg at the Nyquist "
-             "frequency it returns ~1e-10, a known pitfall. `pipeline check-margins` flies them to the edge."
+             "frequency it returns ~1e-10, a known pitfall. `pipeline check-margins` flies them to the edge. "
+             "Phase margins come from the roots of the loop's polynomials, as python-control's, except on the loops "
+             "where python-control finds those roots numerically inaccurate (high order, sampled fast, lightly "
+             "damped): those get python-control's own route, its frequency response."
              + (" The loops of runs with `estimator = kalman` carry the filter at its steady-state gain for the "
                 "run's noise levels on the nominal trajectory, broken at the command that the plant and the "
                 "filter both get; their phase margins come from their frequency response (their transfers "
@@ -300,22 +295,29 @@ def snr_limits_section(a: Analysis) -> list[str]:
     wide = cells.pivot_table(index=keys, columns="snr_db", values="cell", aggfunc="first", sort=False)
     wide = wide[sorted(wide.columns, reverse=True)]
     wide.columns = [f"{fmt(c)} dB" for c in wide.columns]
-    floor = cells.groupby(keys, sort=False)["meets_down_to_db"].first().reindex(wide.index)
-    wide.insert(0, "meets down to (dB)", floor.map(fmt).to_numpy())
-    return ["## Where each combination meets the requirements", "",
-            "P(fail) [exact 95%] per SNR; 'meets down to' is the lowest SNR down to which no run failed at "
-            "any level (empty: one failed at the highest).", "", md(wide.reset_index()), ""]
+    floor = cells.groupby(keys, sort=False)["no_failure_down_to_db"].first().reindex(wide.index)
+    clean = cells[cells["snr_db"] >= cells["no_failure_down_to_db"]]
+    bound = clean.groupby(keys, sort=False)["p_fail_upper_95"].max().reindex(wide.index)
+    wide.insert(0, "P(fail) below (one-sided 95%, each of those levels)", bound.map(fmt).to_numpy())
+    wide.insert(0, "no failure down to (dB)", floor.map(fmt).to_numpy())
+    return ["## Down to which SNR no run failed", "",
+            "P(fail) [exact 95%] per SNR; 'no failure down to' is the lowest SNR down to which no run failed "
+            "at any level (empty: one failed at the highest). That is what was seen, not that P(fail) is 0: no "
+            "failure in n runs bounds it only below 1 - 0.05^(1/n) (3.0% for 100 runs; exact one-sided 95%, "
+            "`p_fail_upper_95` in snr_limits.csv), and the next column gives the largest such bound over those "
+            "levels.", "", md(wide.reset_index()), ""]
 
 
 def write_report(a: Analysis, folder: Path, figures: list[Path]) -> Path:
     """Write report.md into ``folder`` (the store's analysis/) and return its path."""
     s = a.summary
+    missed = f"{int(s['n_no_touchdown'].sum())} did not touch down, " if s["n_no_touchdown"].sum() else ""
     lines = [f"# Study `{a.name}`", "",
              f"{len(a.runs)} runs in {len(s)} cases; {int(s['n_ok'].sum())} ok, {int(s['n_diverged'].sum())} "
-             f"diverged, {int(s['n_error'].sum())} errors. Swept: {', '.join(a.case_cols) or 'nothing'}. "
+             f"diverged, {missed}{int(s['n_error'].sum())} errors. Swept: {', '.join(a.case_cols) or 'nothing'}. "
              f"Tables are also in this folder: {', '.join(sorted(f.name for f in folder.glob('*.csv')))} "
              "and margins.parquet.", ""]
-    for section in (summary_section, stopping_section, table1_section, paired_section, drivers_section,
+    for section in (summary_section, landing_section, stopping_section, table1_section, paired_section, drivers_section,
                     failure_section, sensitivity_section, rare_event_section, worst_case_section, snr_limits_section,
                     options_section, margins_section):
         lines += section(a)

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from analysis.design_tables import adaptive_tables, not_a_sample, sequential_summary, stopping_table
 from analysis.margins.outcomes import GM_BANDS, by_band, stability_boundary
 from analysis.margins.table import margins_table
 from analysis.stats.failed_vs_passed import COLUMNS as DRIVER_COLUMNS, by_quintile, failure_drivers
+from analysis.stats.landing import landing_table
 from analysis.stats.options import option_effects, paper_cases, snr_limits
 from analysis.stats.paired import paired
 from analysis.stats.rank_correlations import drivers
@@ -54,8 +58,18 @@ class Analysis:
     worst_case: pd.DataFrame = field(repr=False)  # [worst_case]: the worst run per case
     options: pd.DataFrame = field(repr=False)  # what a swept estimator or integral action buys
     snr_limits: pd.DataFrame = field(repr=False)  # P(fail) per SNR, and down to which SNR none failed
+    landing: pd.DataFrame = field(repr=False)  # a descent's footprint and P(safe landing) per case
     dispersed: list[str] = field(default_factory=list)  # the dispersed parameters' columns
     rare_metric: str = ""  # the metric of a [rare_event] failure
+
+    def label(self, case: Mapping[str, Any]) -> str:
+        """A case (a row with its swept values) as those values, or 'all runs' for a study that sweeps nothing."""
+        return ", ".join(f"{c}={case[c]}" for c in self.case_cols) or "all runs"
+
+    def of_case(self, table: pd.DataFrame, case: Mapping[str, Any]) -> pd.DataFrame:
+        """The rows of ``table`` (runs or a per-case table) of the case whose swept values are ``case``'s."""
+        keep = np.logical_and.reduce([table[c] == case[c] for c in self.case_cols]) if self.case_cols else slice(None)
+        return table[keep]
 
     def files(self) -> dict[str, pd.DataFrame]:
         """The tables written to analysis/, by file name."""
@@ -65,7 +79,7 @@ class Analysis:
                 "failure_drivers.csv": self.failure_drivers, "failure_by_quintile.csv": self.quintiles,
                 "sensitivity.csv": self.sensitivity, "stopping.csv": self.stopping,
                 "rare_event.csv": self.rare_event, "worst_case.csv": self.worst_case,
-                "options.csv": self.options, "snr_limits.csv": self.snr_limits}
+                "options.csv": self.options, "snr_limits.csv": self.snr_limits, "landing.csv": self.landing}
 
 
 def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) -> Analysis:
@@ -78,7 +92,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         runs = runs.assign(in_failure_set=[in_failure_set(row, spec.rare_event)
                                            for row in runs.to_dict("records")])
     cases = case_columns(doc)
-    req = dict(doc.get("requirements", {}))
+    req = dict(spec.requirements)
     summ = summary(runs, cases, req, doc.get("sweep"))
     stops = stopping_table(spec, runs) if spec.stopping else pd.DataFrame()
     sample = not (spec.adaptive or spec.sensitivity)  # their points are chosen, not drawn
@@ -86,7 +100,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         summ = not_a_sample(summ)
     elif spec.stopping:
         summ = sequential_summary(summ, runs, stops)
-    marg = margins_table(runs, req.get("gm_db_min", 6.0), req.get("pm_deg_min", 30.0), jobs)
+    marg = margins_table(runs, req.get("gm_db_min"), req.get("pm_deg_min"), jobs)
     controllers = doc.get("sweep", {}).get("controller")
     pairs = in_sweep_order(pd.concat([paired(runs, cases, "controller", m, controllers)
                                       for m in MSE_METRICS], ignore_index=True),
@@ -112,6 +126,7 @@ def analyze(store: str | Path, jobs: int = 2, runs: pd.DataFrame | None = None) 
         **adaptive_tables(spec, runs), dispersed=dispersed,
         options=option_effects(runs, summ, cases) if not spec.adaptive else pd.DataFrame(),
         snr_limits=snr_limits(summ, cases) if not spec.adaptive else pd.DataFrame(),
+        landing=in_sweep_order(landing_table(runs, cases, req), doc.get("sweep")) if sample else pd.DataFrame(),
         rare_metric=spec.rare_event.conditions[0][0] if spec.rare_event else "")
 
 

@@ -2,7 +2,8 @@
 with the bound the verdict rests on and its confidence (analysis/stats/verdicts.py).
 
 - ``reliability``: P(success) by the exact one-sided bounds, a run succeeding when it ends ok and
-  meets every ``<metric>_max`` / ``_min``; a [stopping] claim by its design's sequential verdict.
+  meets every ``<metric>_max`` / ``_min``; a [stopping] claim by its design's sequential verdict,
+  a [stopping] study without one by its design's bounds (``stopping.success_bounds``).
 - ``<metric>_max`` / ``_min``: the 95%-coverage tolerance bound over every run, one that did not
   end ok counted as worse than any value.
 - ``gm_db_min``, ``pm_deg_min``: the worst loop of any run (margins table; ``gm_low_db``, where the
@@ -10,6 +11,9 @@ with the bound the verdict rests on and its confidence (analysis/stats/verdicts.
 - Adaptive designs judge what they estimate: a [rare_event] case its reliability by its interval,
   a [worst_case] case the requirement on its searched metric by the worst run found. Their other
   requirements are not judged (their runs are no random sample) and are listed as such.
+
+Each row says what its bound is (``bound_kind``); a [rare_event] interval is approximate, and
+`--strict` passes no verdict on one unless [verify] accept_approximate = true.
 """
 
 from __future__ import annotations
@@ -24,8 +28,9 @@ import pandas as pd
 from analysis.margins.table import margins_table
 from analysis.stats.summary import in_sweep_order, is_random
 from pipeline.inference.requirements import fails_requirements
-from analysis.stats.verdicts import (REFUTED, UNDECIDED, VERIFIED, Verdict, margin_verdict, metric_verdict,
-                                     rare_event_verdict, reliability_verdict, search_verdict, sequential_verdict)
+from analysis.stats.verdicts import (APPROXIMATE, REFUTED, UNDECIDED, VERIFIED, Verdict, bounds_verdict,
+                                     margin_verdict, metric_verdict, rare_event_verdict, reliability_verdict,
+                                     search_verdict, sequential_verdict)
 from analysis.stored import case_columns, load, study
 from pipeline.expand import adaptive, stopping
 from pipeline.errors import SpecError
@@ -33,8 +38,9 @@ from pipeline.expand.cases import case_label, cases
 from pipeline.spec.load import load_spec
 from pipeline.spec.study import MARGIN_REQUIREMENTS, Spec
 
-COLUMNS = ["requirement", "verdict", "bound", "confidence", "n"]  # STUDIES.md's, after the case columns
-EXTRA = ["limit", "method", "note"]
+# after the case columns: verification.csv's columns (docs/spec.md, "Comparing and verifying"), then the EXTRA ones
+COLUMNS = ["requirement", "verdict", "bound", "confidence", "n"]
+EXTRA = ["limit", "method", "note", "bound_kind", "coverage"]
 
 
 @dataclass(frozen=True)
@@ -48,11 +54,27 @@ class Verification:
     confidence: float
     table: pd.DataFrame
     unjudged: list[str]
+    accept_approximate: bool = False  # [verify]: may --strict pass on an approximate bound?
+
+    @property
+    def on_approximate(self) -> pd.DataFrame:
+        """The verified rows whose bound is approximate (a [rare_event] interval)."""
+        t = self.table
+        return t[(t["verdict"] == VERIFIED) & (t["bound_kind"] == APPROXIMATE)]
 
     @property
     def all_verified(self) -> bool:
-        """Some requirement judged, and every one verified (what `--strict` gates on)."""
-        return not self.table.empty and bool((self.table["verdict"] == VERIFIED).all())
+        """Some requirement judged, and every one verified, none on an approximate bound unless
+        [verify] accepts one (what `--strict` gates on)."""
+        return (not self.table.empty and bool((self.table["verdict"] == VERIFIED).all())
+                and (self.accept_approximate or self.on_approximate.empty))
+
+    def gate_notes(self) -> list[str]:
+        """Why --strict would not pass verified rows: they rest on an approximate bound."""
+        if self.accept_approximate or self.on_approximate.empty:
+            return []
+        return [f"{len(self.on_approximate)} verdict(s) verified on an approximate bound (bound_kind, coverage in "
+                "verification.csv): --strict does not pass them unless [verify] accept_approximate = true"]
 
     def headline(self) -> str:
         """The study, its code version, what was asked and how many verdicts of each kind."""
@@ -92,7 +114,7 @@ def margin_rows(case_runs: pd.DataFrame, margins: pd.DataFrame, spec: Spec, conf
     are no random sample)."""
     m = margins[margins["run_id"].isin(case_runs["run_id"])]
     out = {}
-    for req in MARGIN_REQUIREMENTS:
+    for req in (r for r in MARGIN_REQUIREMENTS if r in spec.requirements):  # defaults = false may drop them
         limit = spec.requirements[req]
         if m.empty:
             out[req] = Verdict(UNDECIDED, math.nan, confidence, 0, "the worst loop of any run", "no run has margins")
@@ -116,8 +138,11 @@ def random_sample_rows(case_runs: pd.DataFrame, spec: Spec, reliability: float, 
     random = is_random(case_runs)
     n = len(case_runs)
     if state is not None and state.claim:
-        rel = sequential_verdict(state.claim, state.judged, confidence,
-                                 stopping.success_bound(spec.stopping, state, confidence))
+        rel = sequential_verdict(state.claim, state.judged, confidence,  # a refutation rests on the upper bound
+                                 stopping.success_bound(spec.stopping, state, confidence, state.claim == "refuted"))
+    elif state is not None and random and state.judged > 0:  # the data chose n: the design's bounds
+        b = stopping.success_bounds(spec.stopping, state, confidence)
+        rel = bounds_verdict(b.lower, b.upper, reliability, confidence, state.judged, b.how, b.kind, state.failures)
     else:
         fails = int(fails_requirements(case_runs, metric_requirements(spec)).sum())
         rel = reliability_verdict(fails, n, reliability, confidence, random)
@@ -125,7 +150,7 @@ def random_sample_rows(case_runs: pd.DataFrame, spec: Spec, reliability: float, 
     for req, limit in metric_requirements(spec).items():
         metric, _, side = req.rpartition("_")
         values = worse_first(case_runs, metric, side == "max")
-        if np.isnan(values).all():  # no run measured it (MODEL.md: not judged, said apart)
+        if np.isnan(values).all():  # no run measured it (docs/model.md, "Oscillation": not judged, said apart)
             continue
         out[req] = metric_verdict(values, limit, side == "max", confidence, random)
     return out
@@ -143,7 +168,8 @@ def adaptive_rows(case_runs: pd.DataFrame, spec: Spec, result, reliability: floa
         if math.isnan(result.p_fail):  # no estimate: where the levels stopped is no confidence bound
             return {"reliability": Verdict(UNDECIDED, math.nan, confidence, n, "the design's estimate",
                                            f"no estimate: {result.note}")}
-        v = rare_event_verdict(result.ci_lo, result.ci_hi, reliability, confidence, result.n_runs)
+        v = rare_event_verdict(result.ci_lo, result.ci_hi, reliability, confidence, result.n_runs,
+                               spec.rare_event.method)
         return {"reliability": Verdict(**{**asdict(v), "note": "; ".join(
             filter(None, [v.note, f"failure: {spec.rare_event.describe()} or not ok", result.note]))})}
     w = spec.worst_case
@@ -216,8 +242,10 @@ def verification(store: str | Path, reliability: float | None = None, confidence
         limits = {**spec.requirements, "reliability": reliability}
         rows += [{**labels, "requirement": req, **asdict(v), "limit": limits[req]} for req, v in verdicts.items()]
     table = pd.DataFrame(rows).reindex(columns=cols + COLUMNS + EXTRA)
+    table.loc[table["bound"].isna(), "bound_kind"] = ""  # no bound, no kind of one
     return Verification(spec.name, doc.get("provenance", {}).get("code_version", "unknown"), cols, reliability,
-                        confidence, in_sweep_order(table, doc.get("sweep")), unjudged(spec) + unmeasured)
+                        confidence, in_sweep_order(table, doc.get("sweep")), unjudged(spec) + unmeasured,
+                        spec.verify.accept_approximate)
 
 
 def number(v: float) -> str:
@@ -228,9 +256,10 @@ def number(v: float) -> str:
 def verdicts_view(result: Verification) -> pd.DataFrame:
     """The verdicts as shown (screen, report): a row per case and requirement."""
     t = result.table
-    cases = [", ".join(f"{c}={v}" for c, v in zip(result.case_cols, row)) or "(single case)"
-             for row in t[result.case_cols].itertuples(index=False)]
+    rows = t[result.case_cols].astype(object).to_numpy().tolist()  # ints stay ints; rows even with no column
+    cases = [", ".join(f"{c}={v}" for c, v in zip(result.case_cols, row)) or "(single case)" for row in rows]
     shown = pd.DataFrame({"case": cases, "requirement": t["requirement"], "limit": t["limit"].map(number),
                           "verdict": t["verdict"], "bound": t["bound"].map(number),
-                          "confidence": t["confidence"].map(number), "n": t["n"], "why": t["note"]})
+                          "confidence": t["confidence"].map(number), "n": t["n"], "kind": t["bound_kind"],
+                          "why": t["note"]})
     return shown.fillna("")

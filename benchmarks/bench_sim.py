@@ -31,7 +31,7 @@ from pipeline.sim.flight import simulate_batch
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 TARGET_ALONE = 1.3
-CAMPAIGN_ON = dict(  # every option of the campaign on (MODEL.md, Campaign dispersions)
+CAMPAIGN_ON = dict(  # every option of the campaign on (docs/model.md, "Campaign dispersions")
     cg_offset_m=(0.02, -0.01, 0.01), thrust_scale=(0.98, 1.02, 1.0, 0.99, 1.01, 1.0, 0.98, 1.02),
     misalignment_deg=((0.25, -0.25),) * 8, engine_out=3, engine_out_s=40.0, allocation="aware",
     actuator_tau_s=0.05, actuator_delay_s=0.05, fuel_depletion=True,

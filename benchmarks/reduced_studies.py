@@ -5,6 +5,9 @@ The stores made before and after a change that must not alter behaviour are comp
 all of studies/ runs in minutes; every design, sweep and dispersion of the spec is kept.
 
     python benchmarks/reduced_studies.py OUT [--only NAME ...]
+
+It exits 1, naming them, when any study's run or analyze did not exit 0 (.ci/run runs it on a
+fresh environment: every study of studies/ must run and analyze there).
 """
 
 from __future__ import annotations
@@ -35,16 +38,21 @@ CUTS = {  # (table, key): the largest value kept
 
 def reduced(spec: dict) -> dict:
     """The spec with every size in CUTS that it gives cut to at most its value, and its flight time
-    (the default 100 s when it gives none) too."""
+    (the default 100 s when it gives none) too, but a descent's: it ends at touchdown, and a flight
+    cut short of the nominal touchdown is refused."""
     spec.setdefault("simulation", {}).setdefault("duration_s", 100.0)
+    descent = spec.get("trajectory", {}).get("kind") == "descent"
     for (table, key), most in CUTS.items():
+        if descent and (table, key) == ("simulation", "duration_s"):
+            continue
         if key in spec.get(table, {}):
             spec[table][key] = min(spec[table][key], most)
     return spec
 
 
-def run_study(path: Path, out: Path) -> None:
-    """Write the reduced spec beside its store, run it on two threads and analyze it."""
+def run_study(path: Path, out: Path) -> bool:
+    """Write the reduced spec beside its store, run it on two threads and analyze it; whether
+    both exited 0."""
     with open(path, "rb") as f:
         spec = reduced(tomllib.load(f))
     reduced_path = out / path.name
@@ -55,6 +63,8 @@ def run_study(path: Path, out: Path) -> None:
         print(f"{path.stem}: pipeline {args[0]} exit {done.returncode}", flush=True)
         if done.returncode != 0:
             print(done.stderr[-2000:], file=sys.stderr)
+            return False
+    return True
 
 
 def main() -> None:
@@ -63,9 +73,10 @@ def main() -> None:
     ap.add_argument("--only", nargs="*", help="study file stems (default: every study)")
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
-    for path in sorted(STUDIES.glob("*.toml")):
-        if not a.only or path.stem in a.only:
-            run_study(path, a.out)
+    failed = [p.stem for p in sorted(STUDIES.glob("*.toml")) if (not a.only or p.stem in a.only)
+              and not run_study(p, a.out)]
+    if failed:
+        sys.exit(f"failed: {', '.join(failed)}")
 
 
 if __name__ == "__main__":

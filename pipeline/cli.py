@@ -1,5 +1,5 @@
-"""The `pipeline` command line (STUDIES.md). Exit status: 0 done, 2 bad spec or usage, 3 `verify --strict`
-found a requirement not verified, 1 anything else."""
+"""The `pipeline` command line (docs/spec.md, "The command line"). Exit status: 0 done, 2 bad spec or usage,
+3 `verify --strict` found a requirement not verified, 1 anything else."""
 
 from __future__ import annotations
 

@@ -5,11 +5,16 @@ spell them alike; plain constants, so reading them loads nothing.
 
 from __future__ import annotations
 
+TOUCHDOWN_METRICS = ("td_time_s", "td_vz_m_s", "td_vh_m_s", "td_tilt_deg", "td_rate_deg_s", "td_x_m", "td_y_m",
+                     "td_miss_m")
+"""A descent's state at touchdown (docs/model.md, "Descent and touchdown"); empty on the other kinds."""
 METRICS = ("mse_x", "mse_y", "mse_z", "max_tilt_deg", "sat_frac", "fuel_kg", "max_err_m",
-           "final_err_m", "osc_tilt_deg")
-"""Every metric of a run, in the order the kernel writes them (MODEL.md, "Outputs of one run")."""
+           "final_err_m", "osc_tilt_deg") + TOUCHDOWN_METRICS
+"""Every metric of a run, in the order the kernel writes them (docs/model.md, "Outputs of one run")."""
 KERNEL_OUTPUTS = METRICS + ("status_code", "t_end_s")
 """The kernel's output slots: the metrics, then how and when the flight ended."""
+RUN_STATUSES = ("ok", "diverged", "no_touchdown", "error")
+"""How a stored run ended: ok, diverged, a descent that did not touch down by duration_s, or an error."""
 MSE_METRICS = ("mse_x", "mse_y", "mse_z")
 """The tracking errors, one per position axis."""
 

@@ -1,7 +1,20 @@
-"""Helpers shared by the pipeline tests: tiny specs on disk and the CLI in a subprocess."""
+"""Helpers shared by the pipeline tests: tiny specs on disk, the CLI in a subprocess, and the
+Hypothesis profiles.
+
+Hypothesis profiles, chosen by the HYPOTHESIS_PROFILE environment variable:
+
+- ``dev`` (the default, the README's test command): a fifth of each test's example count (at least
+  10), derandomized, so a run of the same code draws the same examples on every machine.
+- ``ci`` (.ci/run sets it): derandomized too, with each test's full example count
+  (``examples(n)`` gives n); a falsifying example CI finds is found again on a laptop with
+  HYPOTHESIS_PROFILE=ci.
+- ``random``: the full counts from fresh random draws, to hunt for new falsifying examples; keep
+  each one found as an explicit ``@example`` on its test.
+"""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -10,6 +23,19 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from hypothesis import settings
+
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("dev", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("random", derandomize=False, deadline=None, print_blob=True)
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "dev")
+settings.load_profile(PROFILE)
+
+
+def examples(n: int) -> int:
+    """A test's example count under the loaded profile: n, or under ``dev`` a fifth of it (>= 10).
+    Tests give their count here, not to @settings directly, which would override the profile."""
+    return max(10, n // 5) if PROFILE == "dev" else n
 
 TINY = """
 [study]

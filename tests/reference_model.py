@@ -1,6 +1,7 @@
-"""A slow, independent NumPy transcription of MODEL.md's laws, to test the compiled kernel against.
+"""A slow, independent NumPy transcription of the model's laws (docs/model.md), to test the compiled kernel
+against.
 
-Written from MODEL.md alone, never from the simulator's code: rotations are
+Written from the laws alone, never from the simulator's code: rotations are
 built from elementary axis rotations (and scipy's quaternions), the engine
 geometry from its formulas, the allocation from numpy's pseudo-inverse. The
 one refinement of docs/choices.md it follows: the weighted geometric law
@@ -70,8 +71,8 @@ def commanded_acceleration(meas: np.ndarray, ref: np.ndarray, g: dict, integral:
 
 
 def integrated(integral: np.ndarray, meas: np.ndarray, ref: np.ndarray, g: dict, T: float) -> np.ndarray:
-    """MODEL.md's integral action: the error's integral by the rectangle rule, clamped so that
-    |ki int e| <= i_limit."""
+    """The integral action (docs/model.md, "Integral action"): the error's integral by the rectangle
+    rule, clamped so that |ki int e| <= i_limit."""
     ki = np.array([g["ki_xy"], g["ki_xy"], g["ki_z"]])
     out = integral + (ref[0:3] - meas[0:3]) * T
     with np.errstate(divide="ignore", over="ignore"):
@@ -81,8 +82,8 @@ def integrated(integral: np.ndarray, meas: np.ndarray, ref: np.ndarray, g: dict,
 
 def position_law(kind: str, meas: np.ndarray, ref: np.ndarray, mass: float, grav: float,
                  g: dict, integral: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray]:
-    """(u1, R_d, eta_d) of MODEL.md's position loops; meas = (x, v, eta, w), ref = (x_d, v_d, a_d, psi_d);
-    ``integral`` is the integral after this update's error (integrated)."""
+    """(u1, R_d, eta_d) of the position loops (docs/model.md, "Controllers"); meas = (x, v, eta, w),
+    ref = (x_d, v_d, a_d, psi_d); ``integral`` is the integral after this update's error (integrated)."""
     acc = commanded_acceleration(meas, ref, g, integral)
     psi_d = ref[9]
     if kind == "linear":
@@ -106,7 +107,7 @@ def position_law(kind: str, meas: np.ndarray, ref: np.ndarray, mass: float, grav
 
 def attitude_law(kind: str, meas: np.ndarray, Rd: np.ndarray, eta_d: np.ndarray, J: np.ndarray,
                  g: dict) -> np.ndarray:
-    """Body moments M of MODEL.md's attitude loops."""
+    """Body moments M of the attitude loops (docs/model.md, "Controllers")."""
     w = meas[9:12]
     if kind == "linear":
         return J * np.array([g["kp_att"] * (eta_d[0] - meas[6]) - g["kd_att"] * w[0],
@@ -134,7 +135,7 @@ def measurement(y: np.ndarray, snr_db: float, z: np.ndarray) -> np.ndarray:
 
 
 def msl_allocation(radius=1.6, height=0.4, spread_deg=10.0, cant_deg=20.0) -> np.ndarray:
-    """MODEL.md's 4x8 B of the msl engines: column i = [d_i . b3 ; p_i x d_i]."""
+    """The 4x8 B of the msl engines (docs/model.md, "Control allocation"): column i = [d_i . b3 ; p_i x d_i]."""
     cols = []
     c = math.radians(cant_deg)
     for i in range(8):
@@ -157,8 +158,8 @@ def thrusts(u1: float, M: np.ndarray, B: np.ndarray, t_min: float, t_max: float,
 
 def kalman_axis(x: np.ndarray, P: np.ndarray, u: float, z: np.ndarray, R: np.ndarray, T: float, q: float,
                 angle: bool) -> tuple[np.ndarray, np.ndarray]:
-    """One period of a two-state (value, rate) Kalman filter, as matrices (MODEL.md, state
-    estimator; docs/choices.md): predict with the held input u, update with both states measured."""
+    """One period of a two-state (value, rate) Kalman filter, as matrices (docs/model.md, "State
+    estimator"; docs/choices.md): predict with the held input u, update with both states measured."""
     F = np.array([[1.0, T], [0.0, 1.0]])
     G = np.array([T * T / 2, T])
     Q = q * q * np.array([[T ** 4 / 3, T ** 3 / 2], [T ** 3 / 2, T * T]])

@@ -14,9 +14,12 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from analysis.design_tables import adaptive_tables
+from analysis.stored import load
 from conftest import assert_refused, assert_resumes_to, cli, sorted_rows
 from pipeline.cli import main
 from pipeline.commands.run import run_study
+from pipeline.spec.load import load_spec
 from pipeline.store.store import Store
 
 QUIET = {"quiet": True, "say": lambda s: None}
@@ -26,7 +29,7 @@ HOVER = f"""
 name = "rare"
 seed = {{seed}}
 [simulation]
-duration_s = 60.0
+duration_s = 10.0
 dynamics_hz = 100
 [trajectory]
 kind = "hover"
@@ -34,7 +37,7 @@ kind = "hover"
 kind = "linear"
 [dispersions]
 mass_scale = {{{{ dist = "normal", mean = 1.0, std = {SIGMA} }}}}
-"""
+"""  # settled: the vertical loop's slowest mode, e^(-0.72 t), leaves 7e-4 of the offset at 10 s
 
 
 def threshold(p: float) -> float:
@@ -48,9 +51,15 @@ def rare_spec(write_spec, p: float, n: int = 500, seed: int = 1, name: str = "ra
                       f'replications = {replications}\n', name)
 
 
-def estimate(store) -> pd.Series:
+def analyzed(store) -> pd.Series:
+    """The rare_event.csv row that `pipeline analyze` writes."""
     assert main(["analyze", str(store), "--jobs", "1"]) == 0
     return pd.read_csv(store / "analysis" / "rare_event.csv").iloc[0]
+
+
+def estimate(store) -> pd.Series:
+    """The same row from the design's table alone (analyze's margins, of every run, are not needed)."""
+    return adaptive_tables(load_spec(store / "study.toml"), load(store))["rare_event"].iloc[0]
 
 
 def test_subset_simulation_finds_a_1e_4_tail_within_a_factor_2_in_three_replications_of_five_levels(write_spec,
@@ -69,7 +78,7 @@ def test_subset_simulation_finds_a_1e_4_tail_within_a_factor_2_in_three_replicat
 
 def test_subset_simulation_agrees_with_crude_monte_carlo_at_5_percent(write_spec, tmp_path):
     run_study(rare_spec(write_spec, 0.05, n=500, replications=2), tmp_path / "subset", **QUIET)
-    e = estimate(tmp_path / "subset")
+    e = analyzed(tmp_path / "subset")
     crude = write_spec(HOVER.format(seed=3).replace('[study]\nname = "rare"', '[study]\nname = "crude"\nreplicates = 2000')
                        + f"[requirements]\nfinal_err_m_max = {threshold(0.05):.6f}\n", "crude")
     run_study(crude, tmp_path / "crude", **QUIET)
@@ -148,7 +157,7 @@ def test_importance_sampling_sees_both_unequal_sides_and_its_interval_holds_the_
     assert e["ci_lo"] <= heavy + light <= e["ci_hi"] and heavy < e["ci_lo"], (e["ci_lo"], heavy + light, e["ci_hi"])
     points = [float(p.split()[0].split("=")[1]) for p in e["design_point"].split("; ")]
     assert points == pytest.approx([1 + c * KP_Z / G, 1 - c * KP_Z / G], abs=2e-3)  # heavy first: the nearer
-    assert e["n_independent"] == 1000 and not isinstance(e["note"], str)
+    assert e["n_independent"] == 1000 and e["note"] == ""
 
 
 def test_a_design_point_search_out_of_budget_gives_no_estimate_and_says_so(write_spec, tmp_path):
@@ -164,17 +173,18 @@ def test_a_last_level_whose_runs_all_fail_has_reached_the_failure_set(write_spec
     recording that level; it is a replication that reached the failure set, with its estimate,
     not one whose levels stalled."""
     c = 1.14870877  # P(final_err_m > c) = 1e-4 with s ~ N(1.01, 0.05)
-    spec = write_spec(UNEQUAL.format(seed=93).replace("duration_s = 60.0", "duration_s = 20.0")
+    spec = write_spec(UNEQUAL.format(seed=93).replace("duration_s = 10.0", "duration_s = 20.0")  # its path at 20 s
                       + f'[rare_event]\nfailure = "final_err_m > {c}"\nsamples_per_level = 300\np0 = 0.1\n'
                       "max_levels = 8\nreplications = 3\n", "last")
     run_study(spec, tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
     last = e["thresholds"].split(" | ")[2].split()
     assert float(last[-2]) < c and float(last[-1]) == pytest.approx(c, rel=1e-3) and len(last) == 5
-    assert e["ci_lo"] <= sum(unequal_sides(c)) <= e["ci_hi"] and not isinstance(e["note"], str)
+    assert e["ci_lo"] <= sum(unequal_sides(c)) <= e["ci_hi"] and e["note"] == ""
 
 
-def test_a_search_the_budget_cuts_after_one_side_gives_no_estimate_and_says_so(write_spec, tmp_path):
+def test_a_search_the_budget_cuts_after_both_sides_before_its_end_gives_no_estimate_and_says_so(write_spec,
+                                                                                               tmp_path):
     """24 runs find both sides but not the end of MultiFORM's search for a third region: no estimate
     around what it found (its interval would be too tight were another region left), no samples."""
     spec = write_spec(UNEQUAL.format(seed=3) + '[rare_event]\nmethod = "importance"\nfailure = "final_err_m > 1.0982"\n'
@@ -223,7 +233,7 @@ def test_a_worst_case_search_finds_the_vertex_within_its_budget_and_replays(writ
         """)
     run_study(spec, tmp_path / "s", **QUIET)
     assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
-    w = pd.read_csv(tmp_path / "s" / "analysis" / "worst_case.csv").iloc[0]
+    w = pd.read_csv(tmp_path / "s" / "analysis" / "worst_case.csv", float_precision="round_trip").iloc[0]
     # the mass offset g dm / m / Kp_z is largest at the heaviest plant and the lowest gain
     assert (w["mass_scale"], w["kp_z"]) == (1.2, 0.5) and w["n_runs"] <= 60
     rows = pd.read_parquet(tmp_path / "s" / "runs")
@@ -293,7 +303,7 @@ def test_a_worst_case_minimisation_never_returns_a_diverged_run(write_spec, tmp_
         """)
     run_study(spec, tmp_path / "s", **QUIET)
     assert main(["analyze", str(tmp_path / "s"), "--jobs", "1"]) == 0
-    w = pd.read_csv(tmp_path / "s" / "analysis" / "worst_case.csv").iloc[0]
+    w = pd.read_csv(tmp_path / "s" / "analysis" / "worst_case.csv", float_precision="round_trip").iloc[0]
     rows = pd.read_parquet(tmp_path / "s" / "runs")
     corner = rows[(rows["kp_xy"] == 0.5) & (rows["kd_xy"] == 0.2)]
     assert list(corner["status"]) == ["diverged"]  # the box holds a diverging corner, flown first
@@ -392,7 +402,8 @@ def test_a_failure_no_level_reaches_has_no_estimate_but_its_floor(write_spec, tm
                       "samples_per_level = 100\np0 = 0.1\nmax_levels = 2\n")
     run_study(spec, tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
-    assert math.isnan(e["p_fail"]) and e["ci_lo"] == 0.0 and e["ci_hi"] == pytest.approx(0.01)
+    assert math.isnan(e["p_fail"]) and math.isnan(e["ci_lo"]) and math.isnan(e["ci_hi"])  # the floor is no interval
+    assert "p0^max_levels = 0.01" in e["note"] and "no confidence bound" in e["note"]
     assert pd.read_parquet(tmp_path / "s" / "runs")["level"].max() <= 2  # max_levels after the first
 
 

@@ -1,4 +1,4 @@
-"""Margins that follow the flown vehicle (MODEL.md, Campaign dispersions): the engines' lag, the loop
+"""Margins that follow the flown vehicle (docs/model.md, "Lag, delay and the flown engines"): the engines' lag, the loop
 delay (actuator delay + sensor latency, fractional samples included), an engine-out's moment
 effectiveness and the end mass of a fuel burn, each against a closed form or an independent computation."""
 
@@ -19,7 +19,7 @@ from pipeline.sim import RunParams, simulate
 from pipeline.sim.engines import msl_engines
 from pipeline.store.row import parameter_values
 
-KP, KD, T = 4.0, 3.6, 0.1  # the nominal attitude loop (MODEL.md)
+KP, KD, T = 4.0, 3.6, 0.1  # the nominal attitude loop (docs/model.md, "The loops")
 
 
 def loops(**changes) -> dict[str, Loop]:
@@ -37,7 +37,7 @@ def response(loop: Loop, w: np.ndarray) -> np.ndarray:
 
 
 def test_the_paper_loops_are_unchanged_when_every_campaign_parameter_is_at_its_default():
-    roll = loops()["roll"]  # MODEL.md's ZOH double integrator, to the last bit
+    roll = loops()["roll"]  # the ZOH double integrator of docs/model.md, "The loops", to the last bit
     assert np.array_equal(roll.A, np.array([[1.0, T], [0.0, 1.0]]))
     assert np.array_equal(roll.B, np.array([[T * T / 2.0], [T]]))
     assert np.array_equal(roll.K, np.array([[KP, KD]]))
@@ -224,6 +224,19 @@ def test_the_table_groups_runs_by_their_campaign_parameters():
     assert m.loc[("r2", "roll")] != m.loc[("r0", "roll")]
 
 
+def attitude_delay_margin(T: float = 0.1, kp: float = 4.0, kd: float = 3.6) -> float:
+    """PM / w_gc of the nominal roll loop, from its transfer function alone: the double integrator
+    held over T, L(z) = (kp (T^2 / 2 (z - 1) + T^2) + kd T (z - 1)) / (z - 1)^2, swept densely
+    for |L| = 1 (numpy only; no project code, no python-control)."""
+    w = np.linspace(0.05, math.pi / T, 400_001)
+    z = np.exp(1j * w * T)
+    L = (kp * (T * T / 2 * (z - 1) + T * T) + kd * T * (z - 1)) / (z - 1) ** 2
+    i = int(np.argmax(np.abs(L) < 1.0))  # the first sample past the gain crossover
+    wc = np.interp(0.0, [np.log(abs(L[i])), np.log(abs(L[i - 1]))], [w[i], w[i - 1]])
+    pm = math.pi + np.angle(L[i])
+    return float(pm / wc)
+
+
 def smallest_delay_margin(law: str) -> float:
     return min(loop_margins(l)["delay_margin_s"] for l in loops(controller=law).values())
 
@@ -232,15 +245,16 @@ def smallest_delay_margin(law: str) -> float:
 @pytest.mark.parametrize("law", ["linear", "geometric", "weighted_geometric"])
 @pytest.mark.parametrize("split", [(1.0, 0.0), (0.0, 1.0), (0.4, 0.6)], ids=["delay", "latency", "both"])
 def test_a_delay_below_the_smallest_delay_margin_flies_stable_and_one_above_it_does_not(law, split):
-    """MODEL.md's check, by the flown vehicle: check-margins' test hover (600 s, excited by thruster
-    noise, judged by the growth of its errors' spread: analysis/margins/flown.py) holds with 0.8 x
+    """The check of docs/model.md, "The flown edge of stability", by the flown vehicle: check-margins'
+    test hover (600 s, excited by thruster noise, judged by the growth of its errors' spread:
+    analysis/margins/flown.py) holds with 0.8 x
     the smallest delay margin of the nominal loops (the attitude loops', 0.29 s) and loses
     stability with 1.25 x it, whether the delay is the engines' (actuator_delay_s), the sensors'
     (sensor_latency_s) or shared between them: the loops see their sum."""
     from analysis.margins.flown import fly, hover_flight
 
     D = smallest_delay_margin(law)
-    assert D == pytest.approx(0.2914, abs=1e-3)
+    assert D == pytest.approx(attitude_delay_margin(), abs=1e-3)
     actuator, sensor = split
     below, above = fly([hover_flight(RunParams(controller=law, actuator_delay_s=f * D * actuator,
                                                sensor_latency_s=f * D * sensor)) for f in (0.8, 1.25)])

@@ -1,4 +1,4 @@
-"""The plant's campaign dispersions (MODEL.md, Campaign dispersions), each against its closed form:
+"""The plant's campaign dispersions (docs/model.md, "Campaign dispersions"), each against its closed form:
 centre-of-mass offset, thrust scale, misalignment, engine-out (nominal and aware allocation),
 actuator lag and delay, fuel depletion; and defaults that change nothing.
 
@@ -17,6 +17,7 @@ import pytest
 
 from pipeline.sim import RunParams, simulate
 from pipeline.sim.flight import prepare, simulate_batch, timing
+from pipeline.vocabulary import TOUCHDOWN_METRICS
 
 CONTROLLERS = ("linear", "geometric", "weighted_geometric")
 HOVER = dict(trajectory="hover", dynamics_hz=1000)
@@ -25,7 +26,7 @@ THRUSTS = [f"thrust_{i}" for i in range(8)]
 
 
 def msl_geometry(cant_deg: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
-    """MODEL.md's msl engine positions and directions, from its formulas."""
+    """The msl engine positions and directions, from the formulas of docs/model.md, "Engines"."""
     i = np.arange(8)
     alpha = np.radians(45.0 + 90.0 * (i // 2))
     a = alpha + np.where(i % 2 == 0, 1.0, -1.0) * np.radians(10.0)
@@ -33,6 +34,35 @@ def msl_geometry(cant_deg: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
     p = np.column_stack([1.6 * np.cos(a), 1.6 * np.sin(a), np.full(8, 0.4)])
     d = np.column_stack([-math.sin(c) * np.cos(alpha), -math.sin(c) * np.sin(alpha), np.full(8, math.cos(c))])
     return p, d
+
+
+def allocation(p: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The 4 x 8 allocation matrix of engines at p along d: column i = [d_i . b3 ; p_i x d_i]."""
+    return np.vstack([d[:, 2], np.cross(p, d).T])
+
+
+def lateral_force_per_moment() -> float:
+    """k: the body force along b1 per unit pitch moment that the msl engines' thrusts B+ [0, 0, M2, 0]
+    make, from the geometry alone (numpy's pinv)."""
+    p, d = msl_geometry()
+    return float((d.T @ np.linalg.pinv(allocation(p, d)) @ [0.0, 0.0, 1.0, 0.0])[0])
+
+
+def aware_engine_out_offset() -> np.ndarray:
+    """Where an aware hover without engine 0 settles: the seven engines' body force at u1 = m g
+    (pinv of the allocation with column 0 zeroed), held off by the lateral PD: e = F / (m Kp_xy)."""
+    p, d = msl_geometry()
+    B = allocation(p, d)
+    B[:, 0] = 0.0
+    force = d.T @ np.linalg.pinv(B) @ [M0 * G, 0.0, 0.0, 0.0]
+    return force[:2] / (M0 * 0.16)
+
+
+def test_the_geometry_gives_the_lateral_force_and_the_engine_out_offset_the_docs_quote():
+    """docs/model.md quotes k = 0.206 per metre and the aware engine-out offset (0.273, -0.197) m,
+    0.336 m, derived here from the engine formulas alone."""
+    assert lateral_force_per_moment() == pytest.approx(0.2061, abs=5e-5)
+    np.testing.assert_allclose(aware_engine_out_offset(), [0.2727, -0.1969], atol=5e-5)
 
 
 def rx(a: float) -> np.ndarray:
@@ -70,7 +100,9 @@ BEFORE = {
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_defaults_give_the_metrics_of_the_code_before_bit_for_bit(controller):
     r = simulate(RunParams(controller=controller, duration_s=20, sensor_snr_db=60, thruster_snr_db=60))
-    np.testing.assert_equal(r.metrics, BEFORE[controller])
+    np.testing.assert_equal({k: r.metrics[k] for k in BEFORE[controller]}, BEFORE[controller])
+    assert set(r.metrics) - set(BEFORE[controller]) == set(TOUCHDOWN_METRICS)  # added since, empty on a circle
+    assert all(math.isnan(r.metrics[m]) for m in TOUCHDOWN_METRICS)
 
 
 def test_a_run_in_a_batch_that_flies_the_per_step_engines_keeps_its_numbers_alone():
@@ -103,7 +135,7 @@ def test_fuel_depletion_burns_the_rocket_equations_mass_in_a_100_s_hover():
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_a_5_cm_centre_of_mass_offset_settles_1196_m_off(controller):
     """|theta_d| = dx (m g / (J_yy Kp_att) - k), k = 0.206 /m, lateral error g |theta_d| / Kp_xy."""
-    theta = 0.05 * (M0 * G / (1500.0 * 4.0) - 0.206)
+    theta = 0.05 * (M0 * G / (1500.0 * 4.0) - lateral_force_per_moment())
     expected = G * theta / 0.16
     assert expected == pytest.approx(1.196, abs=5e-4)
     r = simulate(RunParams(controller=controller, duration_s=60, cg_offset_m=(0.05, 0.0, 0.0), **HOVER),
@@ -123,8 +155,9 @@ def test_an_engine_out_settles_0336_m_off_aware_and_more_than_10_m_nominal(contr
                      trace_hz=1)
     off = final_offset(aware)
     assert aware.status == "ok"
-    assert math.hypot(off[0], off[1]) == pytest.approx(0.336, rel=0.02)
-    np.testing.assert_allclose(off[:2], [0.273, -0.197], rtol=0.02)
+    expected = aware_engine_out_offset()
+    assert math.hypot(off[0], off[1]) == pytest.approx(math.hypot(*expected), rel=0.02)
+    np.testing.assert_allclose(off[:2], expected, rtol=0.02)
     nominal = simulate(RunParams(controller=controller, duration_s=60, engine_out=0, **HOVER), trace_hz=1)
     assert math.hypot(*final_offset(nominal)[:2]) > 10.0
 
@@ -150,7 +183,7 @@ def test_thrust_scale_0_on_an_engine_equals_that_engine_out_from_the_start():
 def test_the_flown_force_and_torque_are_those_of_the_scaled_misaligned_offset_engines():
     """After one step from rest the displacement is a dt^2 / 2 and the small angles alpha dt^2 / 2, with
     a = sum s_i T_i d_i' / m - g a3 and J alpha = sum s_i T_i (p_i - cg) x d_i', d_i' = Ry(eps_i2)
-    Rx(eps_i1) d_i (MODEL.md's geometry, written here), T_i the realised thrusts."""
+    Rx(eps_i1) d_i (docs/model.md, "Misalignment", written here), T_i the realised thrusts."""
     rng = np.random.default_rng(1)
     eps = rng.uniform(-3.0, 3.0, (8, 2))
     scale = rng.uniform(0.9, 1.1, 8)

@@ -1,4 +1,4 @@
-"""Sensor biases and latency, initial errors, wind, gusts and drag (MODEL.md, Campaign dispersions)
+"""Sensor biases and latency, initial errors, wind, gusts and drag (docs/model.md, "Campaign dispersions")
 against closed forms and independent computations; at their defaults they change nothing."""
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def test_a_still_lane_flies_its_own_numbers_beside_windy_gusty_late_and_biased_o
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_a_position_bias_leaves_the_hover_that_far_off(controller):
-    """MODEL.md: a hover with position bias (0.5, 0, 0) m settles 0.5 m from its point (the loop
+    """docs/model.md, "Sensor biases": a hover with position bias (0.5, 0, 0) m settles 0.5 m from its point (the loop
     holds the measured position, so the true one at -0.5 m in x)."""
     np.testing.assert_allclose(settled(controller, position_bias_m=(0.5, 0.0, 0.0)), [-0.5, 0.0, 0.0],
                                rtol=0, atol=0.5 * REL)
@@ -73,8 +73,8 @@ def test_velocity_angle_and_rate_biases_settle_where_the_loops_balance_them(cont
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_a_20_m_s_wind_puts_the_hover_0_125_m_downwind(controller):
-    """MODEL.md: F = 1/2 rho C_d A |w|^2 = 0.5 * 0.020 * 10 * 400 = 40 N at rest, held by the tilt
-    the position loop asks for: F / (m kp_xy) = 0.125 m downwind (the linear law's check; the
+    """docs/model.md, "Wind, gusts and drag": F = 1/2 rho C_d A |w|^2 = 0.5 * 0.020 * 10 * 400 = 40 N
+    at rest, held by the tilt the position loop asks for: F / (m kp_xy) = 0.125 m downwind (the linear law's check; the
     geometric laws tilt their thrust to the same lateral force). The linear law keeps u1 = m g, so
     the tilt theta = F / (m g) sags it g (1 - cos theta) / kp_z = 84 um; the geometric laws do not."""
     force = 0.5 * 0.020 * 10.0 * 20.0 ** 2
@@ -213,5 +213,5 @@ def test_the_campaign_step_loop_vectorises():
     from pipeline.sim.kernel import advance_campaign as loop
 
     A, N = np.zeros(ln.ROWS * ln.W), np.zeros(ln.NOISE * ln.W)
-    loop(A, N, 0, 1, ln.W, 2e-4)
+    loop(A, N, 0, 0, 1, ln.W, 2e-4)
     assert re.search(r"<\d+ x double>", loop.inspect_llvm(loop.signatures[0]))

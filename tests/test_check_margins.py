@@ -1,6 +1,6 @@
 """`pipeline check-margins` and what it rests on: every loop's gain margin against the edge of
-stability that the flown vehicle finds when that loop's gains are scaled (MODEL.md, "Linearised
-stability margins")."""
+stability that the flown vehicle finds when that loop's gains are scaled (docs/model.md, "The flown
+edge of stability")."""
 
 import math
 

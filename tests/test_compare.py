@@ -7,6 +7,7 @@ diverge; the candidate retunes the vertical loop (kp_z, kd_z), so mse_z and P(fa
 
 from __future__ import annotations
 
+import math
 import shutil
 import tomllib
 
@@ -133,8 +134,8 @@ def test_unpaired_changes_are_welch_and_a_case_in_one_store_only_is_listed(store
         assert (row["n_pairs"], row["n_base"], row["n_cand"], bool(row["paired"])) == (0, len(ok_b), len(ok_c), False)
     fb, fc = failed(b[b["controller"] == "linear"]), failed(c[c["controller"] == "linear"])
     row = t[t["controller"] == "linear"].iloc[0]
-    expected = newcombe_unpaired(int(fb.sum()), len(fb), int(fc.sum()), len(fc))
-    assert (row["p_fail_diff"], row["p_fail_diff_lo"], row["p_fail_diff_hi"]) == pytest.approx(expected)
+    expected = square_and_add_wilson(int(fb.sum()), len(fb), int(fc.sum()), len(fc))
+    assert (row["p_fail_diff"], row["p_fail_diff_lo"], row["p_fail_diff_hi"]) == pytest.approx(expected, abs=1e-9)
     assert np.isnan(row["mcnemar_p"])
     assert set(t.loc[t["present"] != "both", "controller"] + " " + t.loc[t["present"] != "both", "present"]) == {
         "weighted_geometric base only", "geometric cand only"}
@@ -214,6 +215,28 @@ def test_report_with_a_baseline_gains_the_comparison_and_the_verification(stores
     assert "## Against the baseline `base`" in report and "## Verification" in report and "](compare.png)" in report
     for name in ("compare.csv", "verification.csv", "compare.png"):
         assert (store / "analysis" / name).exists()
+
+
+def square_and_add_wilson(k_base: int, n_base: int, k_cand: int, n_cand: int) -> tuple[float, float, float]:
+    """p_cand - p_base and Newcombe's hybrid score interval (1998, method 10), written here from
+    scipy's Wilson intervals (binomtest(...).proportion_ci(method="wilson")) combined by square and add."""
+    def wilson(k: int, n: int) -> tuple[float, float, float]:
+        ci = stats.binomtest(k, n).proportion_ci(0.95, method="wilson")
+        return k / n, ci.low, ci.high
+
+    pc, lc, uc = wilson(k_cand, n_cand)
+    pb, lb, ub = wilson(k_base, n_base)
+    d = pc - pb
+    return d, max(-1.0, d - math.hypot(pc - lc, ub - pb)), min(1.0, d + math.hypot(uc - pc, pb - lb))
+
+
+def test_the_independent_square_and_add_gives_the_published_values():
+    # Newcombe (1998), Table II, method 10: 56/70 - 48/80, 0.0524 to 0.3339; 9/10 - 3/10, 0.1705 to
+    # 0.8090; and Fagerland et al.'s 7/34 - 1/34 (below), 0.0189 to 0.3404
+    for (kb, nb, kc, nc), (lo, hi) in (((48, 80, 56, 70), (0.0524, 0.3339)), ((3, 10, 9, 10), (0.1705, 0.8090)),
+                                       ((1, 34, 7, 34), (0.0189, 0.3404))):
+        _, l, h = square_and_add_wilson(kb, nb, kc, nc)
+        assert (round(l, 4), round(h, 4)) == (lo, hi)
 
 
 def test_newcombe_intervals_and_mcnemar_give_the_published_values():

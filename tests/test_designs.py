@@ -352,18 +352,31 @@ def test_sobol_indices_need_two_columns_and_a_vector_takes_one_correlation(tmp_p
                    "correlation[1].params", "correlated already")
 
 
-def test_the_success_run_size_is_openturns_wilks_and_matches_the_former_order_statistic_count() -> None:
-    """zero_failure_runs takes ot.Wilks.ComputeSampleSize; it gives what QuantileConfidence's
-    minimum sample size for the largest value gave before, and the least n whose zero-failure
-    lower bound (scipy's exact binomial) reaches the reliability."""
-    from pipeline.inference.intervals import quantile_confidence, zero_failure_runs
+def test_the_success_run_size_is_the_least_n_whose_zero_failure_bound_reaches_the_reliability() -> None:
+    """zero_failure_runs: the least n with r^n <= 1 - c, so that 0 failures in n bound success
+    above r (scipy's exact one-sided binomial) and 0 in n - 1 do not; the published success-run
+    sizes (59 for 95/95, 299 for 99/95, 22 for 90/90)."""
+    from pipeline.inference.intervals import zero_failure_runs
 
     for r, c in [(0.9, 0.9), (0.95, 0.95), (0.99, 0.95), (0.999, 0.95), (0.9973, 0.90), (0.99, 0.5),
-                 (0.9999, 0.999), (0.8, 0.99)]:
+                 (0.9999, 0.999), (0.8, 0.99), (0.5, 0.75)]:
         n = zero_failure_runs(r, c)
-        assert n == int(quantile_confidence(r, c).computeUnilateralMinimumSampleSize(0, True)), (r, c)
-        # OpenTURNS rounds n = log(1 - c) / log(r) in floating point: at 0.9999 / 0.999 its n falls
-        # 1e-10 short of the reliability (the former count did the same)
-        assert success_lower_bound(0, n, c) >= r - 1e-9 and r > success_lower_bound(0, n - 1, c), (r, c)
-    assert (zero_failure_runs(0.99, 0.95), zero_failure_runs(0.999, 0.95), zero_failure_runs(0.9973, 0.90)) == (
-        299, 2995, 852)
+        assert r ** n <= 1 - c < r ** (n - 1), (r, c, n)
+        assert success_lower_bound(0, n, c) >= r - 1e-12 and r > success_lower_bound(0, n - 1, c), (r, c)
+    assert [zero_failure_runs(*rc) for rc in [(0.95, 0.95), (0.99, 0.95), (0.9, 0.9), (0.999, 0.95),
+                                             (0.9973, 0.90), (0.5, 0.75)]] == [59, 299, 22, 2995, 852, 2]
+    with pytest.raises(ValueError, match="reliability and confidence"):
+        zero_failure_runs(1.0, 0.95)
+
+
+def test_order_ranks_give_wilks_published_sample_sizes_and_an_empty_bound_below_them() -> None:
+    """The 95/95 upper bound is the largest of 59 runs, the second largest of 93, the third of 124,
+    the fourth of 153 (Wilks' table); fewer runs give NaN, never an error (as small cases must)."""
+    from pipeline.inference.intervals import upper_order_rank
+
+    for order, size in enumerate([59, 93, 124, 153]):
+        assert upper_order_rank(size, 0.95, 0.95) == size - 1 - order
+        assert upper_order_rank(size - 1, 0.95, 0.95) > size - 2 - order
+    for n in range(0, 59):
+        assert math.isnan(tolerance_bound(np.arange(float(n)))), n
+    assert math.isnan(tolerance_bound(np.array([1.0, math.inf, math.nan])))

@@ -1,4 +1,4 @@
-"""The msl engine geometry and the pseudo-inverse allocation (MODEL.md, Engines and allocation)."""
+"""The msl engine geometry and the pseudo-inverse allocation (docs/model.md, "Engines" and "Control allocation")."""
 
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ from pipeline.sim.engines import EngineSet, msl_engines
 
 def test_allocation_pinv_is_the_moore_penrose_inverse_of_model_md_b():
     e = msl_engines()
-    B = reference_model.msl_allocation()  # transcribed from MODEL.md apart from the project's code
+    B = reference_model.msl_allocation()  # transcribed from docs/model.md apart from the project's code
     np.testing.assert_allclose(e.allocation_matrix(), B, atol=1e-12)
     P = e.allocation_pinv()
     assert P.shape == (8, 4)

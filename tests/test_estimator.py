@@ -1,4 +1,4 @@
-"""The Kalman filter of MODEL.md ("state estimator") against a matrix transcription and scipy's
+"""The Kalman filter of docs/model.md, "State estimator", against a matrix transcription and scipy's
 steady state, and what it does to whole runs."""
 
 import numpy as np
@@ -6,6 +6,8 @@ import pytest
 import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from conftest import examples
 
 import reference_model as ref
 from pipeline.sim import RunParams, simulate
@@ -23,7 +25,7 @@ def covariance(f: np.ndarray, axis: int) -> np.ndarray:
     return np.array([[p11, p12], [p12, p22]])
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(st.integers(0, 2**32 - 1), st.floats(0.01, 2.0), st.floats(0.01, 2.0), st.booleans())
 def test_the_filter_is_six_independent_two_state_kalman_filters(seed, q_accel, q_angular, exact_rates):
     rng = np.random.default_rng(seed)
@@ -67,7 +69,7 @@ def test_the_covariance_converges_to_scipys_steady_state():
         np.testing.assert_allclose(covariance(f, axis), posterior, rtol=1e-9)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=10, max_size=10), st.floats(1000.0, 30000.0))
 def test_the_inputs_are_what_the_commanded_thrust_and_moments_do(v, u1):
     eta, w, moments = np.array(v[0:3]) * [1.2, 1.2, 3.0], np.array(v[3:6]), np.array(v[6:9]) * 500.0
@@ -132,7 +134,8 @@ def test_the_filter_lowers_the_lateral_error_and_the_oscillation_at_20_db(contro
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_the_filter_leaves_a_noise_free_run_and_changes_a_90_db_run_by_less_than_5_percent(controller):
     clean = simulate(RunParams(controller=controller)).metrics
-    assert simulate(RunParams(controller=controller, estimator="kalman")).metrics == clean  # exact sensors
+    exact = simulate(RunParams(controller=controller, estimator="kalman")).metrics
+    np.testing.assert_equal(exact, clean)  # exact sensors
     # at 90 dB the filter is at work (it weighs its model against the sensors) yet flies the clean run
     filtered = simulate(RunParams(controller=controller, estimator="kalman", sensor_snr_db=90.0,
                                   thruster_snr_db=90.0)).metrics

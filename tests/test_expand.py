@@ -3,7 +3,9 @@
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy import stats
+
+from conftest import examples
+from scipy import special, stats
 
 from pipeline.expand.cases import expand
 from pipeline.expand.cases import replicate_seed
@@ -79,7 +81,7 @@ def test_truncated_normal_is_truly_truncated_and_inertia_stays_valid(write_spec)
     assert ks.pvalue > 0.001
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(u=UNIFORMS, centre=st.floats(-1e3, 1e3), width=st.floats(1e-6, 1e3))
 def test_uniform_and_normal_draws_are_scipy_stats_ppf_bit_for_bit(u, centre, width):
     low, high = centre - width, centre + width
@@ -89,14 +91,21 @@ def test_uniform_and_normal_draws_are_scipy_stats_ppf_bit_for_bit(u, centre, wid
     np.testing.assert_array_equal(normal.ppf(u), stats.norm(centre, width).ppf(u))
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=examples(50), deadline=None)
 @given(u=UNIFORMS, low=st.floats(0.4, 1.1), span=st.floats(0.02, 0.8))
-def test_truncated_normal_draws_are_scipy_stats_truncnorm(u, low, span):
+def test_truncated_normal_draws_invert_the_truncated_normal_cdf(u, low, span):
+    """The code takes scipy.stats.truncnorm; this checks it against the distribution's own definition,
+    written here: F(x) = (Phi(x') - Phi(a)) / (Phi(b) - Phi(a)), x' = (x - mean) / std, with the
+    standardised bounds a, b; its inverse mean + std Phi^-1(Phi(a) + u (Phi(b) - Phi(a))) is exact
+    to 1e-9 over these bounds (a >= -3: no tail where Phi loses digits)."""
     high = low + span
     d = Dispersion("mass_scale", "truncnorm", (("mean", 1.0), ("std", 0.2), ("low", low), ("high", high)))
-    a, b = (low - 1.0) / 0.2, (high - 1.0) / 0.2  # the standardised bounds, as scipy's docs give them
-    np.testing.assert_array_equal(d.ppf(u), stats.truncnorm(a, b, loc=1.0, scale=0.2).ppf(u))
-    assert np.all((low <= d.ppf(u)) & (d.ppf(u) <= high))
+    a, b = (low - 1.0) / 0.2, (high - 1.0) / 0.2
+    Pa, Pb = special.ndtr(a), special.ndtr(b)
+    x = d.ppf(u)
+    np.testing.assert_allclose((special.ndtr((x - 1.0) / 0.2) - Pa) / (Pb - Pa), u, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(x, 1.0 + 0.2 * special.ndtri(Pa + u * (Pb - Pa)), rtol=0, atol=1e-9)
+    assert np.all((low <= x) & (x <= high))
 
 
 def test_a_symmetric_truncated_normal_has_its_mean_as_median_and_its_bounds_as_ends():

@@ -1,4 +1,5 @@
-"""Beyond the paper: process noise, the oscillation metric and integral action (MODEL.md); bad
+"""Beyond the paper: process noise, the oscillation metric and integral action (docs/model.md, "Process noise",
+"Oscillation", "Integral action"); bad
 options of those and of the estimator."""
 
 import math
@@ -24,7 +25,7 @@ NOMINAL = parameter_values(RunParams())
 def test_process_noise_reproduces_the_papers_growth_at_90_db(controller):
     clean = simulate(RunParams(controller=controller))
     zero = simulate(RunParams(controller=controller, noise_model="process"))
-    assert zero.metrics == clean.metrics  # no noise: the noise-free run, bit for bit
+    np.testing.assert_equal(zero.metrics, clean.metrics)  # no noise: the noise-free run, bit for bit (NaN equal)
     noisy = [simulate(RunParams(controller=controller, noise_model="process", sensor_snr_db=90.0,
                                 thruster_snr_db=90.0, seed=s)).metrics["mse_z"] for s in range(6)]
     ratio = np.mean(noisy) / clean.metrics["mse_z"]

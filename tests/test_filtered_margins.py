@@ -79,7 +79,7 @@ def test_the_vertical_loop_with_the_filter_is_the_flight_of_the_compiled_filter(
     filt, d = Filter(2, q, r, est), np.random.default_rng(2).normal(scale=0.1, size=12)
     s = np.concatenate([x, est, [integral] if ki else []])
     for k in range(12):  # position updates
-        integral -= T_POS * est[0]  # the error is -z at regulation (MODEL.md, integral action)
+        integral -= T_POS * est[0]  # the error is -z at regulation (docs/model.md, "Integral action")
         u = -(kp * est[0] + kd * est[1]) + ki * integral + d[k]  # the command, for the plant and the filter
         for _ in range(5):  # attitude updates: the filter folds each, the command is held
             x = np.array([x[0] + T_ATT * x[1] + gain * u * T_ATT ** 2 / 2, x[1] + gain * u * T_ATT])

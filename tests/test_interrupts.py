@@ -87,12 +87,14 @@ def wait_for(moment: str, proc: subprocess.Popen, store: Store, timeout: float =
         time.sleep(0.01)
 
 
-def stopped_early(rows: pd.DataFrame, expected: pd.DataFrame, jobs: int) -> bool:
-    """The interrupted study stored fewer runs than the whole. At --jobs 1 the process dispatches
-    its next batch itself, so it stops after the one in flight; with more workers, the batches
+def assert_stopped_early(rows: pd.DataFrame, expected: pd.DataFrame, jobs: int) -> None:
+    """At --jobs 1 the interrupted study stored fewer runs than the whole: the process dispatches
+    its next batch itself, so it stops after the one in flight. With more workers the batches
     dispatched while it wrote a chunk are finished first, and on a loaded machine (a slow fsync)
-    they can be all that was left."""
-    return len(rows) < len(expected) if jobs == 1 else len(rows) <= len(expected)
+    they can be all that was left, so no count is asserted there. What is checked at every job
+    count: exit status, message, whole chunks of unique rows, no worker left, the resumed rows."""
+    if jobs == 1:
+        assert len(rows) < len(expected)
 
 
 def assert_interrupted_then_resumes(spec: Path, store: Store, expected: pd.DataFrame, proc: subprocess.Popen,
@@ -106,7 +108,8 @@ def assert_interrupted_then_resumes(spec: Path, store: Store, expected: pd.DataF
     assert "interrupted" in err and "Traceback" not in err, err
     rows = pd.concat([pd.read_parquet(p) for p in store.part_files()]) if store.part_files() else pd.DataFrame(
         {"run_id": []})
-    assert stopped_early(rows, expected, jobs) and rows["run_id"].is_unique
+    assert_stopped_early(rows, expected, jobs)
+    assert rows["run_id"].is_unique
     assert not list(store.runs.glob(".*"))  # no half-written file left
     resumed = cli("run", str(spec), "--store", str(store.root), "--quiet")
     assert resumed.returncode == 0, resumed.stderr
@@ -141,7 +144,8 @@ def test_ctrl_c_while_runs_fly_stops_the_study_after_its_batches_in_flight(clean
     finally:
         done.set()
     rows = pd.read_parquet(store.runs)
-    assert chunks * 100 <= len(rows) and stopped_early(rows, expected, jobs) and rows["run_id"].is_unique
+    assert_stopped_early(rows, expected, jobs)
+    assert chunks * 100 <= len(rows) and rows["run_id"].is_unique
     assert set(rows["status"]) == {"ok"}
     run_study(spec, store.root, jobs, quiet=True, say=lambda s: None)
     pd.testing.assert_frame_equal(sorted_rows(store.root), expected)

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from conftest import examples
 from scipy import special
 
 from pipeline.spec.dispersions import Dispersion
@@ -49,7 +51,7 @@ def test_the_numpy_and_the_openturns_forms_map_a_point_alike(dispersions, correl
                                openturns_form(z, dispersions, correlations), rtol=1e-9, atol=1e-12)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30), deadline=None)
 @given(rho=st.floats(-0.9, 0.9), z=st.lists(st.floats(-4.0, 4.0), min_size=2, max_size=2))
 def test_the_two_forms_agree_over_correlations_and_points(rho, z):
     dispersions, correlations = (MASS, GAIN), (Correlation("mass_scale", "kp_xy", rho),)

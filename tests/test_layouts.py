@@ -7,10 +7,10 @@ import pytest
 
 from pipeline.sim import lanes as ln
 from pipeline.sim import layouts as lay
-from pipeline.sim.codes import CIRCLE, HOVER, TRACE_COLUMNS, TRAJECTORY_KINDS
+from pipeline.sim.codes import CIRCLE, DESCENT, HOVER, TRACE_COLUMNS, TRAJECTORY_KINDS
 from pipeline.sim.estimator import COV, EST, INPUT, N_AXES, N_POSITION_AXES, SIZE, axis_states
 from pipeline.sim.params import RunParams
-from pipeline.vocabulary import ATTITUDE_AXES, ESTIMATED_AXES, KERNEL_OUTPUTS, POSITION_AXES
+from pipeline.vocabulary import ATTITUDE_AXES, ESTIMATED_AXES, KERNEL_OUTPUTS, POSITION_AXES, TOUCHDOWN_METRICS
 
 
 @pytest.mark.parametrize("fields", [lay.Body._fields, lay.Gains._fields, lay.Limits._fields],
@@ -118,7 +118,23 @@ def test_the_estimator_axes_are_the_vocabularys():
 
 
 def test_the_trajectory_codes_are_named():
-    assert (CIRCLE, HOVER) == (TRAJECTORY_KINDS["circle"], TRAJECTORY_KINDS["hover"])
+    assert (CIRCLE, HOVER, DESCENT) == (TRAJECTORY_KINDS["circle"], TRAJECTORY_KINDS["hover"],
+                                        TRAJECTORY_KINDS["descent"])
+
+
+def test_a_prepared_descent_fills_its_trajectory_slots_and_its_rows_follow_the_air():
+    from pipeline.sim.flight import prepare, timing
+
+    p = RunParams(trajectory="descent", start_m=(5.0, -3.0, 25.0), approach_s=30.0, terminal_altitude_m=4.0,
+                  touchdown_speed_m_s=0.5, leg_height_m=1.0)
+    row = prepare(p, timing(p, 0.0))["trajectory_params"]
+    assert row.shape == (len(lay.TRAJECTORY_PARAMS),)
+    assert row[lay.START:lay.START + 3].tolist() == [5.0, -3.0, 25.0]
+    assert [row[lay.APPROACH], row[lay.TERMINAL_ALTITUDE], row[lay.TOUCHDOWN_SPEED], row[lay.LEG_HEIGHT]] == [
+        30.0, 4.0, 0.5, 1.0]
+    blocks = [ln.DESCENT, ln.APPROACH, ln.TERMINAL, ln.SINK, ln.LEG, ln.TD_X, ln.TD_R]
+    assert blocks == sorted(blocks) and ln.DESCENT == ln.DRAG + 1 and ln.APPROACH == ln.DESCENT + 12
+    assert ln.ROWS == ln.TD_R + 1
 
 
 def test_a_runs_result_by_name_is_the_kernels_slots():
@@ -163,7 +179,29 @@ def test_lane_metrics_writes_each_metric_into_its_named_slot():
     out = lane_metrics(A, l, 0.5, 10, 3, 20.0, 0.25)
     expected = {"mse_x": 1.0, "mse_y": 2.0, "mse_z": 3.0, "max_tilt_deg": 60.0, "sat_frac": 0.3, "fuel_kg": 3.0,
                 "max_err_m": 3.0, "final_err_m": 4.0, "osc_tilt_deg": 0.25, "status_code": 2.0, "t_end_s": 2.0}
-    assert set(expected) == set(KERNEL_OUTPUTS)
+    assert set(expected) | set(TOUCHDOWN_METRICS) == set(KERNEL_OUTPUTS)
+    for name, value in expected.items():
+        assert math.isclose(out[KERNEL_OUTPUTS.index(name)], value, rel_tol=1e-12), name
+    assert all(math.isnan(out[KERNEL_OUTPUTS.index(m)]) for m in TOUCHDOWN_METRICS)  # it did not touch down
+
+
+def test_lane_metrics_writes_each_touchdown_metric_into_its_named_slot():
+    """A lane that touched down: its kept state at contact gives each touchdown metric its slot."""
+    import math
+
+    from pipeline.sim.codes import TOUCHED
+    from pipeline.sim.metrics import lane_metrics
+
+    A = np.zeros(ln.ROWS * ln.W)
+    l = 5
+    for row, value in ((ln.STATUS, float(TOUCHED)), (ln.STEPS, 6.0), (ln.MIN_COS_TILT, 1.0), (ln.TD_X, 3.0),
+                       (ln.TD_Y, -4.0), (ln.TD_VX, 0.6), (ln.TD_VY, 0.8), (ln.TD_VZ, -0.7), (ln.TD_COS_TILT, 0.5),
+                       (ln.TD_P, math.radians(2.0)), (ln.TD_Q, math.radians(3.0)), (ln.TD_R, math.radians(6.0))):
+        A[row * ln.W + l] = value
+    out = lane_metrics(A, l, 0.5, 10, 3, 20.0, 0.25)
+    expected = {"td_time_s": 3.0, "td_vz_m_s": 0.7, "td_vh_m_s": 1.0, "td_tilt_deg": 60.0, "td_rate_deg_s": 7.0,
+                "td_x_m": 3.0, "td_y_m": -4.0, "td_miss_m": 5.0}
+    assert set(expected) == set(TOUCHDOWN_METRICS)
     for name, value in expected.items():
         assert math.isclose(out[KERNEL_OUTPUTS.index(name)], value, rel_tol=1e-12), name
 

@@ -9,6 +9,8 @@ import pandas as pd
 import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
+
+from conftest import examples
 from scipy import signal
 
 from analysis.margins.compute import loop_margins
@@ -229,7 +231,11 @@ def closed_loop_stable(loop, gain: float) -> bool:
 
 def assert_gain_margins_are_python_controls_edges(m: dict, loop, where: str) -> None:
     """gm_db and gm_low_db where python-control's closed loop changes stability: just inside each
-    margin (toward gain 1) it is as stable as at gain 1, just outside it is not."""
+    margin (toward gain 1) it is as stable as at gain 1, just outside it is not. A loop whose
+    closed-loop poles sit on the unit circle to round-off at gain 1 has no verdict to compare
+    (kd T = kp T^2 / 2 makes det(A - g B K) = 1 at every gain g: the poles never leave the circle)."""
+    if abs(np.max(np.abs(np.linalg.eigvals(loop.A - loop.B @ loop.K))) - 1.0) < 1e-9:
+        return
     assert closed_loop_stable(loop, 1.0) == m["stable"], where
     for col in ("gm_db", "gm_low_db"):
         if math.isfinite(m[col]):
@@ -254,9 +260,10 @@ def test_batched_margins_agree_with_python_control_over_the_gain_grid():
         assert_gain_margins_are_python_controls_edges(m, loop, f"plant {i} {name}")
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @example("geometric", 1.5, 1.5, 1.0, 1.0, 0.0625, 1.0, 1.0, 1.0, 0.01, 0.0)  # a root near the circle, no crossing
 @example("linear", 1.125, 1.0, 1.25, 1.0, 0.875, 0.25, 1.0, 1.0, 0.01, 0.0)  # the library's poly route gives up
+@example("linear", 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 2.0, 0.5, 0.0, 0.0)  # z's poles on the circle at every gain
 @given(st.sampled_from(["linear", "geometric", "weighted_geometric"]), st.floats(0.5, 1.5), st.floats(0.5, 1.5),
        st.floats(0.5, 1.5), st.floats(0.5, 1.5), st.floats(0.02, 1.0), st.floats(0.1, 2.5), st.floats(0.2, 2.0),
        st.floats(0.5, 3.0), st.sampled_from([0.0, 0.01, 0.05]), st.sampled_from([0.0, 0.05, 0.3]))
@@ -325,15 +332,21 @@ def test_a_pd_loop_has_no_lower_gain_margin_and_a_small_one_fails_the_requiremen
     assert list(z["meets_requirement"]) == [True, False]
 
 
-def test_the_canted_engines_push_sideways_0_206_newtons_per_newton_metre():
-    """MODEL.md's check value, from its engine formulas (tests/reference_model.py) and numpy's
-    pseudo-inverse; a geometry without cant makes no lateral force."""
+def independent_cant_force() -> np.ndarray:
+    """The msl engines' body force per (u1, M1, M2, M3): their directions (docs/model.md, "Engines")
+    times numpy's pseudo-inverse of tests/reference_model.py's allocation matrix."""
     from reference_model import msl_allocation
 
     c = math.radians(20.0)
     alpha = np.radians(45.0 + 90.0 * (np.arange(8) // 2))
     directions = np.column_stack([-math.sin(c) * np.cos(alpha), -math.sin(c) * np.sin(alpha), np.full(8, math.cos(c))])
-    force = directions.T @ np.linalg.pinv(msl_allocation())  # body force per (u1, M1, M2, M3)
+    return directions.T @ np.linalg.pinv(msl_allocation())
+
+
+def test_the_canted_engines_push_sideways_0_206_newtons_per_newton_metre():
+    """The check value of docs/model.md, "Control allocation", from its engine formulas
+    (tests/reference_model.py) and numpy's pseudo-inverse; a geometry without cant makes no lateral force."""
+    force = independent_cant_force()
     k_roll, k_pitch = cant_force(NOMINAL)
     assert k_pitch == pytest.approx(force[0, 2], rel=1e-12) and k_roll == pytest.approx(-force[1, 1], rel=1e-12)
     assert k_pitch == pytest.approx(0.206, abs=5e-4) and k_roll == pytest.approx(0.206, abs=5e-4)
@@ -353,10 +366,41 @@ def test_only_the_geometric_laws_lateral_loops_carry_the_mass_ratio(mass):
         assert gm(law, mass) == pytest.approx(gm("linear", 1.0) + 20 * math.log10(mass), abs=1e-9)
 
 
+def independent_lateral_gm_db(k_per_m: float, g: float = 3.711, J: float = 1500.0, m: float = 2000.0,
+                              kp_att: float = 4.0, kd_att: float = 3.6, kp: float = 0.16, kd: float = 0.72,
+                              T_in: float = 0.1, n: int = 5) -> float:
+    """The nominal linear law's x loop from docs/model.md's equations alone: (x, v, theta, omega)
+    with x'' = g theta + (k J / m) alpha, theta'' = alpha, held over T_in by scipy's ZOH, the inner
+    PD closed, the tilt target held over n inner steps, the outer PD at T_in n; the gain factor at
+    which the closed loop's spectral radius reaches 1, by bisection."""
+    Ac = np.array([[0, 1, 0, 0], [0, 0, g, 0], [0, 0, 0, 1], [0, 0, 0, 0.0]])
+    Bc = np.array([[0.0], [k_per_m * J / m], [0.0], [1.0]])
+    Ad, Bd, *_ = signal.cont2discrete((Ac, Bc, np.eye(4), np.zeros((4, 1))), T_in, method="zoh")
+    M = Ad - Bd @ np.array([[0, 0, kp_att, kd_att]])
+    A2 = np.linalg.matrix_power(M, n)
+    B2 = sum(np.linalg.matrix_power(M, j) for j in range(n)) @ Bd * kp_att
+    K = np.array([[kp / g, kd / g, 0, 0]])
+
+    def stable(c: float) -> bool:
+        return max(abs(np.linalg.eigvals(A2 - c * B2 @ K))) < 1.0
+
+    lo, hi = 1.0, 1.1
+    while stable(hi):
+        lo, hi = hi, hi * 1.1
+    for _ in range(60):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return 20 * math.log10(lo)
+
+
 def test_the_canted_engines_force_leads_the_lateral_loop():
     """The moment that tilts the vehicle also pushes it the way the tilt will: more margin than the
-    same loop without it (the 0.8 dB the flown vehicle had over the loop that left it out)."""
+    same loop without it, each as an independent build of the loop gives it (k from the engine
+    geometry, scipy's ZOH): 0.77 dB."""
+    k = float(independent_cant_force()[0, 2])
     with_cant = loop_margins(run_loops(NOMINAL)["x"])
     without = loop_margins(lateral(replace(lateral_plant(NOMINAL, "x"), cant=0.0), 4.0, 3.6, 0.16, 0.72, 0.1, 0.5))
-    assert with_cant["gm_db"] - without["gm_db"] == pytest.approx(0.77, abs=0.01)
+    assert with_cant["gm_db"] == pytest.approx(independent_lateral_gm_db(k), abs=1e-6)
+    assert without["gm_db"] == pytest.approx(independent_lateral_gm_db(0.0), abs=1e-6)
+    assert with_cant["gm_db"] - without["gm_db"] == pytest.approx(0.774, abs=1e-3)
     assert with_cant["pm_deg"] > without["pm_deg"]

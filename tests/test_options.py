@@ -96,9 +96,9 @@ def summary_of(fails: dict[float, int]) -> pd.DataFrame:
 def test_the_snr_floor_is_the_lowest_level_before_the_first_failure_from_the_top():
     cases = ["controller", "snr_db"]
     floor = snr_limits(summary_of({math.inf: 0, 60.0: 0, 40.0: 0, 30.0: 2, 20.0: 0}), cases)
-    assert (floor["meets_down_to_db"] == 40.0).all() and len(floor) == 5  # 20 dB passing after 30 failed counts not
-    assert snr_limits(summary_of({80.0: 0, 40.0: 0}), cases)["meets_down_to_db"].iloc[0] == 40.0
-    assert math.isnan(snr_limits(summary_of({80.0: 1, 40.0: 0}), cases)["meets_down_to_db"].iloc[0])
+    assert (floor["no_failure_down_to_db"] == 40.0).all() and len(floor) == 5  # 20 dB passing after 30 failed counts not
+    assert snr_limits(summary_of({80.0: 0, 40.0: 0}), cases)["no_failure_down_to_db"].iloc[0] == 40.0
+    assert math.isnan(snr_limits(summary_of({80.0: 1, 40.0: 0}), cases)["no_failure_down_to_db"].iloc[0])
     assert snr_limits(summary_of({80.0: 0}), cases).empty  # one level: no limit to find
 
 
@@ -127,7 +127,7 @@ def test_a_filter_study_reports_its_snr_floors_and_what_the_filter_buys(write_sp
     limits = pd.read_csv(store / "analysis" / "snr_limits.csv")
     assert len(limits) == 4 and set(limits["estimator"]) == {"none", "kalman"}
     report = (store / "analysis" / "report.md").read_text()
-    for heading in ("## Where each combination meets the requirements", "## What each option buys",
+    for heading in ("## Down to which SNR no run failed", "## What each option buys",
                     "### `estimator = kalman` against `estimator = none`"):
         assert heading in report
     assert "carry the filter at its steady-state gain" in report

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 import pyarrow.parquet as pq
+import pytest
 
 from conftest import sorted_rows
 from pipeline.cli import main
@@ -47,9 +48,9 @@ def test_rows_and_study_toml_carry_the_code_version(tiny_spec, tmp_path):
     assert set(rows["code_version"]) == {CODE_VERSION}
     doc = tomllib.loads((tmp_path / "s" / "study.toml").read_text())
     assert doc["provenance"]["code_version"] == CODE_VERSION
-    assert doc["provenance"]["numba"] and doc["provenance"]["numpy"]
-    # the libraries that choose the runs of the designs beyond crude Monte Carlo are recorded too
-    assert doc["provenance"]["openturns"] == version("openturns") and doc["provenance"]["SALib"] == version("SALib")
+    # the numerical libraries that fly, choose, store and judge the rows, as this install has them
+    for lib in ("numpy", "scipy", "numba", "pandas", "pyarrow", "control", "openturns", "SALib"):
+        assert doc["provenance"][lib] == version(lib), lib
 
 
 def pipeline_in(copy: Path, cache: Path):
@@ -62,6 +63,7 @@ def pipeline_in(copy: Path, cache: Path):
     return call
 
 
+@pytest.mark.slow  # two cold compiles of the kernel in subprocesses: most of four minutes
 def test_an_edited_callee_runs_its_new_code_and_makes_the_store_stale(tmp_path):
     copy = tmp_path / "src"
     for package in ("pipeline", "analysis"):  # run's summary table judges requirements with analysis.stats

@@ -6,7 +6,8 @@ normal tails (8.4e-5 too heavy, 1.6e-5 too light). Each study is an ordinary one
 seed (pipeline run, then the design's table, pipeline/commands/repeated.py); a 95% interval must hold
 the truth in 90% of them at least, and the coefficient of variation a study reports must be,
 on average, within 25% of the spread of the estimates over the studies. Subset simulation flies
-3 replications of 300 runs per level, below the default 4 x 1000 to fit in ten minutes: so few
+3 replications of 300 runs per level, below the default 4 x 1000, of 10 s hovers (settled to 7e-4
+of their offset), to fit in CI's time: so few
 runs per level bias each replication upward (+8 to 13%, benchmarks/rare_event_estimators.py),
 which its interval has to cover too.
 """
@@ -35,7 +36,7 @@ HOVER = f"""
 name = "coverage"
 seed = 1
 [simulation]
-duration_s = 20.0
+duration_s = 10.0
 dynamics_hz = 100
 [trajectory]
 kind = "hover"

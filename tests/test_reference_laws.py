@@ -11,6 +11,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import examples
+
 import reference_model as ref
 from pipeline.sim.codes import CONTROLLER_KINDS
 from pipeline.sim.controllers import Gains, attitude_loop, position_loop
@@ -46,7 +48,7 @@ def reference(pos, vel, acc, psi_d) -> np.ndarray:
     return np.concatenate([pos, vel, acc, [psi_d]])
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.sampled_from(KINDS), vec(3, 20.0), vec(3, 5.0), angles, vec(3, 1.0),
        vec(3, 20.0), vec(3, 5.0), vec(3, 1.0), yaw, gains, vec(3, 4.0))
 def test_position_loop_is_model_md(kind, pos, vel, eta, rates, pos_d, vel_d, acc_d, psi_d, g, integral):
@@ -63,7 +65,7 @@ def test_position_loop_is_model_md(kind, pos, vel, eta, rates, pos_d, vel_d, acc
     np.testing.assert_allclose(Rd, Rd_ref, rtol=0, atol=1e-12)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.sampled_from(KINDS), angles, vec(3, 1.0), angles, gains)
 def test_attitude_loop_is_model_md(kind, eta, rates, eta_target, g):
     meas = measurement(np.zeros(3), np.zeros(3), eta, rates)
@@ -100,7 +102,7 @@ def quaternion(eta) -> np.ndarray:
     return ref.quaternion(np.array(eta))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(vec(3, 30.0), vec(3, 5.0), angles, vec(3, 1.0), st.sampled_from([math.inf, 80.0, 40.0, 10.0]),
        st.integers(0, 2**32 - 1))
 def test_measure_is_model_md(pos, vel, eta, rates, snr, seed):
@@ -122,7 +124,7 @@ def test_measure_takes_an_absolute_sigma_over_the_snr():
     np.testing.assert_allclose(out[3:6], ref.measurement(y, 60.0, z)[3:6])  # the SNR (1e-3 = 60 dB)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.floats(0.0, 40000.0), vec(3, 4000.0), st.sampled_from([math.inf, 60.0, 20.0, 5.0]),
        st.floats(0.0, 500.0), st.integers(0, 2**32 - 1))
 def test_realised_thrusts_are_model_md(u1, M, snr, t_min, seed):

@@ -94,8 +94,8 @@ def test_the_figures_keep_the_compared_cases_apart_and_name_only_what_was_flown(
 
 def test_a_fuel_burning_store_reports_its_margins_at_the_end_mass_too(write_spec, tmp_path):
     """With fuel_depletion the loops lose margin as the mass falls: the analysis line and the
-    report's margins table give them at the end mass beside the start (MODEL.md, Campaign
-    dispersions); the roll loop's gain margin falls by -20 log10(m_end / m0) = 1.60 dB over 100 s of
+    report's margins table give them at the end mass beside the start (docs/model.md, "Lag, delay
+    and the flown engines"); the roll loop's gain margin falls by -20 log10(m_end / m0) = 1.60 dB over 100 s of
     the circle (the flown end mass: analysis/margins/phases.py)."""
     from analysis.report import margins_section
     from pipeline.commands.analyze import analyze_store, headline

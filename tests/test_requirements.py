@@ -1,5 +1,5 @@
 """Requirements judged run by run: a short flight has no osc_tilt_deg, and a requirement on an empty
-metric is not judged (counted apart), never a silent pass or failure (MODEL.md, "Oscillation")."""
+metric is not judged (counted apart), never a silent pass or failure (docs/model.md, "Oscillation")."""
 
 import math
 

@@ -379,10 +379,44 @@ def test_a_batch_that_raises_is_flown_run_by_run_so_only_the_failing_run_is_an_e
 
 
 def test_a_study_whose_stderr_is_no_terminal_prints_progress_lines(tiny_spec, tmp_path, capsys):
-    # piped to a file, the bar printed nothing between the study's first line and its table
+    # piped to a file, the bar printed nothing between the study's first line and its table; how
+    # often a line comes (5% or 10 s) is the clock's business: test_progress_lines_come_per_5_percent...
     run_study(tiny_spec(replicates=50), tmp_path / "s", quiet=False, say=lambda s: None)
     lines = capsys.readouterr().err.splitlines()
     done = [int(line.split(" of ")[0]) for line in lines]
     assert all(line.endswith(" s") and " of 200 runs (" in line for line in lines), lines
-    assert 5 <= len(done) <= 21 and done == sorted(set(done)) and done[-1] == 200
-    assert all(b - a >= 10 for a, b in zip(done, done[1:-1]))  # a line per 5% (or 10 s), not per batch
+    assert len(done) >= 2 and done == sorted(set(done)) and done[-1] == 200
+    assert lines[-1].startswith("200 of 200 runs (100%), ")
+
+
+def test_progress_lines_come_per_5_percent_or_per_10_s_whichever_first(monkeypatch):
+    """The Lines display on a clock this test moves: a line when 5% more runs are done, or when
+    10 s have passed with any progress, and a last line at the end unless it would repeat one."""
+    import io
+
+    from pipeline.execute import progress
+
+    now = [100.0]
+    monkeypatch.setattr(progress.time, "monotonic", lambda: now[0])
+    out = io.StringIO()
+    with progress.Lines(200, out) as lines:
+        for _ in range(9):  # 9 runs in 9 s: under 5% (10 runs) and under 10 s
+            now[0] += 1.0
+            lines.update(1)
+        assert out.getvalue() == ""
+        now[0] += 1.0
+        lines.update(1)  # the 10th run: 5%
+        now[0] += 9.5
+        lines.update(3)  # 13 runs, 9.5 s after the last line: nothing
+        now[0] += 0.5
+        lines.update(1)  # 14 runs, 10 s after it: a line though under 5% more
+        lines.update(10)  # 24: 5% more at once
+        now[0] += 1.0
+        lines.update(176)  # 200
+    assert out.getvalue().splitlines() == ["10 of 200 runs (5%), 10 s", "14 of 200 runs (7%), 20 s",
+                                           "24 of 200 runs (12%), 20 s", "200 of 200 runs (100%), 21 s"]
+    out = io.StringIO()
+    with progress.Lines(40, out) as lines:
+        lines.update(38)
+        lines.update(1)  # 39: under 5% (2 runs) more and no time: the close prints the end
+    assert out.getvalue().splitlines() == ["38 of 40 runs (95%), 0 s", "39 of 40 runs (98%), 0 s"]

@@ -80,9 +80,16 @@ def test_a_claim_errs_at_most_one_minus_its_confidence_over_every_look(design):
         (at_claim["shown"], at_claim["refuted"], at_claim["runs"]), rel=1e-9, abs=1e-15)
 
 
-def test_the_rule_re_tested_at_every_look_erred_three_times_as_often():
-    # studies/reliability_claim.toml's settings: the 0.18 for the naive rule
-    assert first_crossing(naive(50, 3000, 0.99, 0.95), 0.01)["shown"] == pytest.approx(0.18, abs=0.005)
+def test_the_rule_re_tested_at_every_look_erred_three_times_as_often_as_the_code_s_design():
+    # studies/reliability_claim.toml's settings: the 0.18 for the naive rule (this file's
+    # transcription), against the error of the code's claim design at the same settings, from the
+    # code's verdicts carried through the independent recursion and from its own operating figures
+    design = (50, 3000, 0.99, 0.95)
+    old = first_crossing(naive(*design), 0.01)["shown"]
+    new = first_crossing(verdicts(*design), 0.01)["shown"]
+    assert old == pytest.approx(0.18, abs=0.005)
+    assert new <= 0.05 + 1e-12 and old >= 3 * new
+    assert operating(claim_design(*design), 0.01).p_lower == pytest.approx(new, rel=1e-9)
 
 
 @pytest.mark.parametrize("design", [(50, 3000, 0.99, 0.95), (10, 300, 0.8, 0.95)])

@@ -2,9 +2,13 @@
 
 Fuel grows with the true mass (checked here on a grid), and the mass is uniform on
 [0.8, 1.2], so a requirement at the fuel of mass 1.12 fails exactly 20% of the runs.
-Claiming 80% success at 95% confidence is then claiming exactly the truth: the claim
-may be shown in at most 5% of the studies. The rule it replaced was shown in 24 of
-120 such studies.
+Claiming 80% success at 95% confidence is then claiming exactly the truth: the design's
+exact error rate (shown, and refuted) is at most 5%, and of 120 flown studies no more may
+show (or refute) the claim than that rate gives with probability 0.999: 14 (11.7%), the
+binomial's 99.9% quantile, so a true rate of 5% fails this test once in a thousand runs of
+it. That is the flown check's real tolerance: it tells 5% from the 18% of the rule this
+design replaced (shown in 24 of 120 such studies; 14 or fewer with probability 0.04), not
+5% from 8%. The 5% itself is the design's exact figure, asserted first.
 """
 
 import numpy as np
@@ -55,7 +59,7 @@ osc_tilt_deg_max = 90.0
 
 
 @pytest.mark.slow
-def test_a_claim_of_the_true_reliability_is_shown_in_at_most_five_percent_of_flown_studies(tmp_path):
+def test_a_claim_of_the_true_reliability_is_shown_no_more_often_than_a_five_percent_error_allows(tmp_path):
     assert np.all(np.diff([fuel(m) for m in np.linspace(0.8, 1.2, 81)]) > 0)
     threshold = fuel(0.8 + 0.4 * 0.8)
     verdicts = []
@@ -74,5 +78,6 @@ def test_a_claim_of_the_true_reliability_is_shown_in_at_most_five_percent_of_flo
           f"{figures['refute_error_rate']:.4f} (refuted), expected runs {figures['expected_runs']:.1f}")
     # the design's exact error rates, and what 120 studies at those rates give at the most
     assert figures["error_rate"] <= 0.05 and figures["refute_error_rate"] <= 0.05
-    top = stats.binom.ppf(0.999, STUDIES, 0.05)  # 13: the old rule's 0.18 gives 21.6 on average
+    top = stats.binom.ppf(0.999, STUDIES, 0.05)  # 14: the old rule's 0.18 gives 21.6 on average
+    assert top == 14 and stats.binom.cdf(top, STUDIES, 0.18) < 0.05  # the bound tells 5% from the old 18%
     assert shown <= top and refuted <= top, pd.Series(verdicts).value_counts()

@@ -8,6 +8,7 @@ import pytest
 
 from pipeline.sim import ParamError, RunParams, simulate
 from pipeline.sim.codes import TRACE_COLUMNS
+from pipeline.vocabulary import TOUCHDOWN_METRICS
 
 CONTROLLERS = ["linear", "geometric", "weighted_geometric"]
 G = 3.711
@@ -77,6 +78,7 @@ def test_unstable_gains_are_caught_as_diverged():
     assert r.metrics["t_end_s"] < 100.0
     assert r.metrics["max_tilt_deg"] > 80.0
     assert math.isnan(r.metrics.pop("osc_tilt_deg"))  # it flew less than 40 s
+    assert all(math.isnan(r.metrics.pop(m)) for m in TOUCHDOWN_METRICS)  # a circle has no touchdown
     assert all(math.isfinite(v) for v in r.metrics.values())
 
 
@@ -195,8 +197,9 @@ def test_the_lane_loop_vectorises():
     import re
 
     from pipeline.sim import lanes as ln
-    from pipeline.sim.kernel import advance
+    from pipeline.sim.kernel import advance, advance_descent
 
-    A, N = np.zeros(ln.ROWS * ln.W), np.zeros(ln.NOISE * ln.W)
-    advance(A, N, 0, 1, ln.W, 2e-4)
-    assert re.search(r"<\d+ x double>", advance.inspect_llvm(advance.signatures[0]))
+    for loop in (advance, advance_descent):
+        A, N = np.zeros(ln.ROWS * ln.W), np.zeros(ln.NOISE * ln.W)
+        loop(A, N, 0, 0, 1, ln.W, 2e-4)
+        assert re.search(r"<\d+ x double>", loop.inspect_llvm(loop.signatures[0]))

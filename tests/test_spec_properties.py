@@ -19,6 +19,8 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import examples
+
 import analysis
 from pipeline.cli import main
 from pipeline.commands.run import run_study
@@ -123,7 +125,7 @@ def inside(folder: Path):
         os.chdir(old)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(valid_specs().filter(distinct_inertia))
 def test_every_valid_spec_runs_counts_analyzes_and_reports(doc):
     with tempfile.TemporaryDirectory() as tmp, inside(Path(tmp)):
@@ -185,7 +187,7 @@ def break_spec(doc: dict, how: str, target: str) -> tuple[dict, str]:
 VALUES_DEFAULT = {n: f.default for n, f in PARAMS.items() if isinstance(f.default, (int, float, str))}
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(valid_specs(), st.sampled_from(["unknown key", "wrong type", "out of range", "rates", "replicates",
                                        "empty sweep", "dispersion", "fixed and swept"]),
        st.sampled_from(["kp_xy", "mass_scale", "controller", "sensor_snr_db", "radius_m"]))

@@ -32,7 +32,7 @@ def test_mean_interval_is_the_t_interval():
     mean, lo, hi = mean_interval(x)
     half = 3.182446305284263 * np.std(x, ddof=1) / 2  # t_{0.975, 3} s / sqrt(4)
     assert mean == 2.5 and lo == pytest.approx(2.5 - half) and hi == pytest.approx(2.5 + half)
-    assert mean_interval(np.full(5, 0.3)) == (0.3, 0.3, 0.3)
+    assert mean_interval(np.full(5, 0.3))[0] == 0.3 and np.isnan(mean_interval(np.full(5, 0.3))[1:]).all()
 
 
 def test_spearman_interval_has_its_coverage_where_the_plain_fisher_error_falls_short():
@@ -80,7 +80,9 @@ def test_summary_numbers_on_a_synthetic_store():
     assert b["mse_x_mean"] == pytest.approx(np.mean(np.arange(2, 10) + 1.0))
     # a fails only on mse_z > 0.85 (r = 9); b: the diverged and error runs and r = 8, 9 (0.9, 1.0)
     assert a["n_fail"] == 1 and b["n_fail"] == 4
-    assert b["p_diverge"] == 0.1 and b["p_diverge_hi"] == pytest.approx(proportion_interval(1, 10)[2])
+    # Clopper-Pearson's upper end for 1 of 10, from scipy's beta quantile: beta.ppf(0.975, 2, 9) = 0.4450
+    assert b["p_diverge"] == 0.1 and b["p_diverge_hi"] == pytest.approx(stats.beta.ppf(0.975, 2, 9), rel=1e-9)
+    assert b["p_diverge_hi"] == pytest.approx(0.4450, abs=5e-5)
     assert a["runs_for_99.73_90"] == 852 and not a["claim_99.73_90"]
 
 
@@ -100,6 +102,17 @@ def test_percentiles_and_tolerance_bounds_count_diverged_runs_as_worse_than_any_
     # all ok: the bound is that order statistic of the finite values
     ok = pd.DataFrame(rows).assign(status="ok", mse_x=np.arange(100.0))
     assert summary(ok, ["controller"], {}).iloc[0]["mse_x_tol_95_95"] == 98.0
+
+
+def test_touchdown_statistics_are_empty_for_a_case_that_is_no_descent_even_with_a_diverged_run():
+    rows = [{"case_id": kind, "trajectory": kind, "replicate": r, "status": "ok" if r else "diverged",
+             "mse_x": 1.0, "td_vz_m_s": 0.5 + r / 10 if kind == "descent" and r else math.nan}
+            for kind in ("circle", "hover", "descent") for r in range(4)]
+    s = summary(pd.DataFrame(rows), ["trajectory"], {}).set_index("trajectory")
+    stats_ = [c for c in s if c.startswith("td_vz_m_s_")]
+    assert len(stats_) == 9 and s.loc[["circle", "hover"], stats_].isna().all().all()
+    assert s.loc["circle", "mse_x_max"] == math.inf  # the diverged run still counts where it is measured
+    assert s.loc["descent", "td_vz_m_s_max"] == math.inf and s.loc["descent", "td_vz_m_s_mean"] == pytest.approx(0.7)
 
 
 def test_paired_differences_on_known_pairs_in_any_row_order():
@@ -141,7 +154,9 @@ def test_two_cases_without_random_input_give_their_difference_and_no_p_value():
     d = 2.0 - (1.0 + 0.5 * np.arange(6))
     assert fr["n_pairs"] == 6 and fr["random"] and fr["mean_diff"] == pytest.approx(d.mean())
     assert fr["wilcoxon_p"] == pytest.approx(stats.wilcoxon(d).pvalue)
-    assert fr["mean_diff_lo"] == pytest.approx(mean_interval(d)[1])
+    # the t interval's lower end, written out: mean - t_{0.975, 5} s / sqrt(6)
+    t_interval_lo = d.mean() - stats.t.ppf(0.975, 5) * np.std(d, ddof=1) / math.sqrt(6)
+    assert fr["mean_diff_lo"] == pytest.approx(t_interval_lo, rel=1e-12)
 
 
 def test_a_case_without_random_input_is_summarised_as_n_1_with_no_interval():
@@ -151,4 +166,7 @@ def test_a_case_without_random_input_is_summarised_as_n_1_with_no_interval():
     for col in ("mse_z_mean_lo", "mse_z_mean_hi", "p_fail_lo", "p_fail_hi", "p_diverge_lo", "success_lower_95"):
         assert math.isnan(f[col]), col
     assert s.loc["G", "p_fail"] == 1.0 and math.isnan(s.loc["G", "p_fail_hi"])
-    assert r["random"] and r["n"] == 6 and r["n_fail"] == 3 and r["p_fail_hi"] == pytest.approx(proportion_interval(3, 6)[2])
+    # 3 of 6 fail (mse_z 2.5, 3.0, 3.5 > 2.2): Clopper-Pearson's upper end beta.ppf(0.975, 4, 3) = 0.8819
+    assert r["random"] and r["n"] == 6 and r["n_fail"] == 3
+    assert r["p_fail_hi"] == pytest.approx(stats.beta.ppf(0.975, 4, 3), rel=1e-9)
+    assert r["p_fail_hi"] == pytest.approx(0.8819, abs=5e-5)

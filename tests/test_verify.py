@@ -29,7 +29,7 @@ replicates = 60
 duration_s = 40.0
 [controller]
 kind = "linear"
-"""  # 40 s: the shortest flight that measures osc_tilt_deg (MODEL.md, "Oscillation")
+"""  # 40 s: the shortest flight that measures osc_tilt_deg (docs/model.md, "Oscillation")
 LENIENT = """
 [requirements]
 mse_z_max = 1.0
@@ -145,23 +145,33 @@ def test_bad_options_or_a_missing_store_exit_2_and_write_nothing(stores, tmp_pat
     assert "nowhere: is not a result store" in capsys.readouterr().err and not (tmp_path / "nowhere").exists()
 
 
-def test_a_stopping_claim_takes_its_designs_verdict(write_spec, tmp_path, capsys):
+@pytest.mark.parametrize("batch,most,requirements,expected", [
+    (20, 60, LENIENT, "verified"), (30, 30, LENIENT, "verified"),
+    (30, 30, LENIENT.replace("mse_z_max = 1.0", "mse_z_max = 1e-12"), "refuted")],
+    ids=["three-looks", "one-look", "one-look-refuted"])
+def test_a_stopping_claim_takes_its_designs_verdict(write_spec, tmp_path, capsys, batch, most, requirements,
+                                                    expected):
+    """verify takes the sequential design's verdict; with one look the design is a fixed-n test,
+    whose exact bound is scipy's one-sided Clopper-Pearson at 1 - confidence: the lower bound on
+    success of a claim shown, the upper bound of one refuted (every run breaking mse_z_max)."""
     head = HEAD.replace("{name}", "claim").replace("replicates = 60\n", "")
-    spec = write_spec(head + "[noise]\nsnr_db = 40.0\n" + LENIENT
-                      + "[stopping]\nbatch = 20\nmax_replicates = 60\n"
+    spec = write_spec(head + "[noise]\nsnr_db = 40.0\n" + requirements
+                      + f"[stopping]\nbatch = {batch}\nmax_replicates = {most}\n"
                       + "claim = { reliability = 0.9, confidence = 0.9 }\n")
     run_study(spec, tmp_path / "s", **QUIET)
     frozen = load_spec(tmp_path / "s" / "study.toml")
     state = stopping.case_states(frozen, load(tmp_path / "s"))
     claim = next(iter(state.values())).claim
     row = verification(tmp_path / "s", jobs=1).table.set_index("requirement").loc["reliability"]
-    assert row["verdict"] == {"shown": "verified", "refuted": "refuted", "open": "undecided"}[claim]
+    assert row["verdict"] == {"shown": "verified", "refuted": "refuted", "open": "undecided"}[claim] == expected
     assert (row["limit"], row["confidence"]) == (0.9, 0.9) and "sequential" in row["method"]
-    # the bound is the design's exact one-sided one: Clopper-Pearson's when the first look decided
     s = next(iter(state.values()))
-    if s.closed and s.judged == 20:
-        assert row["bound"] == pytest.approx(stats.beta.ppf(0.1, 20 - s.failures, s.failures + 1), abs=1e-9)
     assert math.isfinite(row["bound"]) == s.closed
+    if most == batch:  # one look: it decides, on Clopper-Pearson's exact one-sided bound
+        assert s.closed and s.judged == batch
+        bound = stats.beta.ppf(0.1, batch - s.failures, s.failures + 1) if claim == "shown" else \
+            stats.beta.ppf(0.9, batch - s.failures + 1, s.failures)
+        assert row["bound"] == pytest.approx(bound, abs=1e-9)
     assert main(["verify", str(tmp_path / "s"), "--reliability", "0.95"]) == 2
     assert "stopping.claim" in capsys.readouterr().err
 
@@ -172,7 +182,7 @@ def test_a_rare_event_estimate_verifies_reliability_by_its_upper_bound(write_spe
         name = "rare"
         seed = 3
         [simulation]
-        duration_s = 60.0
+        duration_s = 10.0
         dynamics_hz = 100
         [trajectory]
         kind = "hover"
@@ -198,7 +208,7 @@ def test_a_rare_event_estimate_verifies_reliability_by_its_upper_bound(write_spe
         row = table.iloc[0]
         verdict = ("verified" if result.ci_hi <= 1 - reliability else
                    "refuted" if result.ci_lo > 1 - reliability else "undecided")
-        assert row["verdict"] == verdict and row["confidence"] == 0.95
+        assert row["verdict"] == verdict and math.isnan(row["confidence"]) and row["bound_kind"] == "approximate"
         assert row["bound"] == pytest.approx(result.ci_lo if verdict == "refuted" else result.ci_hi)
         assert "mse_z_max: not judged" in out
 
@@ -211,7 +221,7 @@ def test_a_worst_case_search_is_refuted_by_the_worst_run_it_found(write_spec, tm
         name = "worst"
         seed = 3
         [simulation]
-        duration_s = 60.0
+        duration_s = 10.0
         dynamics_hz = 100
         [trajectory]
         kind = "hover"
@@ -238,7 +248,7 @@ def test_a_worst_case_search_is_refuted_by_the_worst_run_it_found(write_spec, tm
 
 
 def test_a_requirement_no_run_measured_is_listed_apart_and_does_not_hold_the_gate(write_spec, tmp_path, capsys):
-    # 10 s flights measure no osc_tilt_deg (MODEL.md: not judged): the gate rests on the others
+    # 10 s flights measure no osc_tilt_deg (docs/model.md, "Oscillation": not judged): the gate rests on the others
     spec = write_spec(PASSING.replace("{name}", "short").replace("duration_s = 40.0", "duration_s = 10.0"))
     run_study(spec, tmp_path / "s", **QUIET)
     result = verification(tmp_path / "s", jobs=1)
@@ -257,7 +267,7 @@ def test_a_rare_event_design_that_reached_no_failure_is_undecided_not_verified(w
         name = "unreached"
         seed = 1
         [simulation]
-        duration_s = 60.0
+        duration_s = 10.0
         dynamics_hz = 100
         [trajectory]
         kind = "hover"

@@ -14,6 +14,13 @@ numpy call:
 - ``disk_margin``: ``disk_margins``' balanced disk margin, 1 / |S - 1/2|
   with S = 1 / (1 + L), searched as ``grid.disk_margin``.
 
+Where those polynomials cannot be trusted, python-control does not use them: its
+``stability_margins`` warns of "numerical inaccuracy in 'poly'" and falls back to a
+frequency response when num(z) num(1/z) is tiny beside den(z) den(1/z) (its
+``_likely_numerical_inaccuracy``: loops of high order, sampled fast, with lightly damped
+modes). The same test, a little looser (``POLY_TRUST``), sends such loops to
+``compute.loop_margins``, python-control's own route, so every column stays the library's.
+
 tests/test_margins.py holds every column to python-control's on every loop.
 """
 
@@ -102,6 +109,21 @@ def crosses_unity(num: np.ndarray, den: np.ndarray, z: np.ndarray) -> np.ndarray
         return np.abs(np.abs(polyval(num, on) / polyval(den, on)) - 1.0) < UNITY_TOL
 
 
+POLY_TRUST = 2e-4
+"""A loop's polynomials are trusted when ||num(z) num(1/z)|| >= POLY_TRUST ||den(z) den(1/z)||
+(coefficient norms). python-control gives up on them below 1e-4, on its own transfer (scipy's
+ss2tf), whose ratio agrees with these characteristic polynomials' to 1e-12 on the lander's loops:
+twice as loose, every loop it gives up on goes its way, and a loop between the two gets the
+library's polynomial route there instead of this transcription of it."""
+
+
+def trusted(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """Per loop of a stack: are its polynomials fit for the roots' route (``POLY_TRUST``)?"""
+    p1 = np.linalg.norm(polymul(num, num[:, ::-1]), axis=1)
+    p2 = np.linalg.norm(polymul(den, den[:, ::-1]), axis=1)
+    return p1 >= POLY_TRUST * p2
+
+
 def crossings(num: np.ndarray, den: np.ndarray, T: np.ndarray) -> dict[str, np.ndarray]:
     """Phase margin and its crossover, and the library's gain margin, as ``stability_margins``;
     ``near``: the frequencies of the roots near the circle that are no crossover, where |1 + L|
@@ -142,16 +164,29 @@ def disk_margin(num: np.ndarray, den: np.ndarray, T: float, crossovers: tuple[fl
 
 
 def stack_margins(loops: list[Loop]) -> list[dict[str, float | bool]]:
-    """``compute.loop_margins`` of every loop of a stack of one state size."""
+    """``compute.loop_margins`` of every loop of a stack of one state size: batched where its
+    polynomials are ``trusted``, else python-control's own (which then falls back to a frequency
+    response, as it does for any such loop)."""
     A, BK, T = stack(loops)
+    den = characteristic(A)
+    num = characteristic(A - BK) - den  # det(zI - A + BK) = det(zI - A) (1 + L(z)), SISO
+    ok = trusted(num, den)
+    out = [None if ok[i] else loop_margins(loop) for i, loop in enumerate(loops)]
+    if ok.any():
+        for i, m in zip(np.flatnonzero(ok), polynomial_margins(A[ok], BK[ok], T[ok], num[ok], den[ok])):
+            out[i] = m
+    return out
+
+
+def polynomial_margins(A: np.ndarray, BK: np.ndarray, T: np.ndarray, num: np.ndarray,
+                       den: np.ndarray) -> list[dict[str, float | bool]]:
+    """The margins of a stack of loops (A, B K, T) whose polynomials num / den are trusted."""
     closed = A - BK
     stable = spectral_radius(closed) < 1.0
     factor, wpc, low = gain_margins(stacked(A, BK), T, stable)
-    den = characteristic(A)
-    num = characteristic(closed) - den  # det(zI - A + BK) = det(zI - A) (1 + L(z)), SISO
     lib = crossings(num, den, T)
     out = []
-    for i in range(len(loops)):
+    for i in range(len(A)):
         pm = float(lib["pm"][i]) if np.isfinite(lib["pm"][i]) else math.nan
         wgc = float(lib["wgc"][i]) if np.isfinite(lib["wgc"][i]) and lib["wgc"][i] > 0 else math.nan
         ok = bool(stable[i])

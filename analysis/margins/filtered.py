@@ -1,4 +1,4 @@
-"""The linearised loops of a run that flies the Kalman filter (MODEL.md, state estimator).
+"""The linearised loops of a run that flies the Kalman filter (docs/model.md, "State estimator").
 
 The controllers act on the filter's estimate, so each loop's state gains the
 estimate: the filter runs at the attitude rate with its steady-state gain
@@ -92,8 +92,9 @@ def axis(gain: float, kp: float, kd: float, T_inner: float, T_outer: float, Kf: 
     T_inner whose input is the command held over the outer period; lifted exactly to T_outer.
 
     Broken at the command, which the plant and the filter both get: scaling the loop is then
-    scaling the controller's gains, the test MODEL.md sets the margins (the lateral loops break
-    at their tilt command, which reaches both the attitude loop and its filter, alike). The
+    scaling the controller's gains, the test the margins answer to (docs/model.md, "The flown edge
+    of stability"; the lateral loops break at their tilt command, which reaches both the attitude
+    loop and its filter, alike). The
     filter's modes nearly cancel in the transfer (``Loop.cancelling``). Behind a lag and delay
     ``act`` the plant's input lags and waits; the filter, which knows nothing of them, predicts
     with the command as it leaves the controller.

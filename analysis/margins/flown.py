@@ -13,7 +13,7 @@ flies the Kalman filter gets its modelled sensor sigmas and filter process
 noise all times FILTER_SCALE, which leaves the filter's steady-state gain (a
 function of their ratio) and so its loops as they are, and the excitation tiny.
 
-A flight has lost stability when it diverged (MODEL.md's causes), saturated an
+A flight has lost stability when it diverged (docs/model.md, "Status and divergence"), saturated an
 engine (a loop that the tiny excitation drives into the limits is growing), or
 when the spread (standard deviation) of any of the six errors (x, y, z about
 their targets; roll, pitch, yaw) over its last WINDOW_S seconds is GROWTH

@@ -1,4 +1,5 @@
-"""The flown vehicle about hover, as its loops see it: the gains of MODEL.md's linearisation.
+"""The flown vehicle about hover, as its loops see it: the gains of the linearisation of docs/model.md,
+"Linearised stability margins".
 
 At trim the vertical PD has settled where the thrust is m_true g, so a tilt
 theta gives the lateral acceleration g theta whatever the mass. How much tilt a

@@ -1,4 +1,4 @@
-"""The linearised sampled-data loops of MODEL.md, broken at the plant input.
+"""The linearised sampled-data loops of docs/model.md, "Linearised stability margins", broken at the plant input.
 
 Each loop is ``Loop(A, B, K, T)``: the plant sampled with a zero-order hold,
 x+ = A x + B u, and the static feedback u = -K x of the controller. The loop
@@ -46,7 +46,7 @@ class Loop:
 def with_integral(A: np.ndarray, B: np.ndarray, K: np.ndarray, ki: float, T: float, scale: float = 1.0,
                   index: int = 0, cancelling: bool = False) -> Loop:
     """The loop with integral action on state ``index`` (the position, or its estimate: -error at
-    regulation): I_k = I_(k-1) - T x_k by the rectangle rule, and u = -K s + scale ki I_k (MODEL.md).
+    regulation): I_k = I_(k-1) - T x_k by the rectangle rule, and u = -K s + scale ki I_k (docs/model.md, "The loops").
     With the state s = (states, I_(k-1)): u = -(K + scale ki T e_index) s + scale ki I_(k-1)."""
     n = len(A)
     A2 = np.zeros((n + 1, n + 1))

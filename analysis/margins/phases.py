@@ -5,7 +5,7 @@ its engines burn k times that in thrust, k their thrust per newton of lift (1 / 
 canted msl engines; from a failure on, that of the engines left): the true mass falls as
 m' = -k m a / (Isp g0), so m_end = m0 exp(-a (k0 t_fail + k1 (t_end - t_fail)) / (Isp g0)) at the
 planned end of the flight (334.5 kg of the nominal 2000 kg in a 100 s hover on Mars; 316.1 kg with
-engines along the body axis, MODEL.md's figure), and the true inertia scales with it. The lighter
+engines along the body axis: docs/model.md, "Fuel depletion"), and the true inertia scales with it. The lighter
 vehicle has the larger loop gains (J_nom / J_true, m_nom / m_true): its gain margins are the smaller.
 """
 from __future__ import annotations

@@ -53,10 +53,15 @@ def plant_margins(plants: list[dict]) -> list[dict]:
                 for (plant, phase, name, _), m in zip(keys, many_margins([k[3] for k in keys]))]
 
 
-def meets(m: pd.DataFrame, gm_min_db: float, pm_min_deg: float) -> pd.Series:
-    """Stable with GM >= gm_min_db, a lower gain margin (where there is one) <= -gm_min_db and PM >= pm_min_deg."""
-    return (m["stable"].astype(bool) & (m["gm_db"] >= gm_min_db) & (m["pm_deg"] >= pm_min_deg)
-            & ~(m["gm_low_db"] > -gm_min_db))  # NaN: no lower margin to meet
+def meets(m: pd.DataFrame, gm_min_db: float | None, pm_min_deg: float | None) -> pd.Series:
+    """Stable with GM >= gm_min_db, a lower gain margin (where there is one) <= -gm_min_db and PM >=
+    pm_min_deg; a requirement the study does not have (None: ``defaults = false``) is not judged."""
+    ok = m["stable"].astype(bool)
+    if gm_min_db is not None:
+        ok &= (m["gm_db"] >= gm_min_db) & ~(m["gm_low_db"] > -gm_min_db)  # NaN: no lower margin to meet
+    if pm_min_deg is not None:
+        ok &= m["pm_deg"] >= pm_min_deg
+    return ok
 
 
 def plant_rows(runs: pd.DataFrame) -> pd.DataFrame:
@@ -77,7 +82,7 @@ def plant_rows(runs: pd.DataFrame) -> pd.DataFrame:
     return valid
 
 
-def margins_table(runs: pd.DataFrame, gm_min_db: float = 6.0, pm_min_deg: float = 30.0,
+def margins_table(runs: pd.DataFrame, gm_min_db: float | None = 6.0, pm_min_deg: float | None = 30.0,
             jobs: int = 2) -> pd.DataFrame:
     """One row per run and loop (``MARGIN_COLUMNS``); a loop meets the requirement (``meets``) at
     the start mass, and with fuel burn at the end mass (``_end``). Runs without parameters are left out."""

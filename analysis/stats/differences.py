@@ -22,8 +22,9 @@ def paired_mean_change(base: np.ndarray, cand: np.ndarray, confidence: float = C
 
 
 def welch_mean_change(base: np.ndarray, cand: np.ndarray, confidence: float = CONFIDENCE) -> Interval:
-    """mean(cand) - mean(base) with Welch's interval (unequal variances; scipy's ttest_ind); exact when
-    neither sample varies, none when one has fewer than two values."""
+    """mean(cand) - mean(base) with Welch's interval (unequal variances; scipy's ttest_ind); none
+    (NaN ends) when one has fewer than two values or neither varies (equal values of random
+    samples do not make the change known)."""
     base, cand = np.asarray(base, float), np.asarray(cand, float)
     if len(base) == 0 or len(cand) == 0:
         return math.nan, math.nan, math.nan
@@ -31,7 +32,7 @@ def welch_mean_change(base: np.ndarray, cand: np.ndarray, confidence: float = CO
     if len(base) < 2 or len(cand) < 2:
         return diff, math.nan, math.nan
     if np.ptp(base) == 0 and np.ptp(cand) == 0:
-        return diff, diff, diff
+        return diff, math.nan, math.nan
     ci = stats.ttest_ind(cand, base, equal_var=False).confidence_interval(confidence)
     return diff, float(ci.low), float(ci.high)
 

@@ -4,7 +4,8 @@ An option (the estimator, integral action) swept against its paper value is
 compared per replicate (common random numbers): the mean change of each metric
 with its t interval, beside P(fail) with and without it. A swept SNR gives,
 per combination of the other swept values, the lowest SNR down to which no
-run failed.
+run failed: an observation, not a bound (no failure in 100 runs only bounds
+P(fail) below 3.0% at one-sided 95%), so each level carries that bound too.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import math
 import pandas as pd
 
 from analysis.stats.paired import paired
+from pipeline.inference.intervals import success_lower_bound
 from pipeline.vocabulary import MSE_METRICS
 
 OPTIONS = {"estimator": "none", "ki_z": 0.0, "ki_xy": 0.0}  # option: its value in the paper's controllers
@@ -82,8 +84,10 @@ def fail_cells(summary: pd.DataFrame, option: str, on: object, off: object, wher
 
 def snr_limits(summary: pd.DataFrame, case_cols: list[str]) -> pd.DataFrame:
     """Per combination of the swept values other than ``snr_db`` and per SNR level: P(fail) with its
-    exact interval, and the lowest SNR down to which every level, from the highest, had no failed
-    run (empty when the highest already failed). Empty unless ``snr_db`` is swept."""
+    exact interval and its exact one-sided 95% upper bound (``p_fail_upper_95``: what the level's
+    runs bound P(fail) below, 3.0% for 0 of 100), and ``no_failure_down_to_db``, the lowest SNR down
+    to which every level, from the highest, had no failed run (empty when the highest already
+    failed). Empty unless ``snr_db`` is swept."""
     if "snr_db" not in case_cols or summary["snr_db"].nunique() < 2:
         return pd.DataFrame()
     others = [c for c in case_cols if c != "snr_db"]
@@ -92,6 +96,7 @@ def snr_limits(summary: pd.DataFrame, case_cols: list[str]) -> pd.DataFrame:
         g = g.sort_values("snr_db", ascending=False)
         clean = (g["n_fail"] == 0).cummin()
         floor = g["snr_db"][clean].min() if clean.any() else float("nan")
+        upper = [1.0 - success_lower_bound(int(k), int(n)) for k, n in zip(g["n_fail"], g["n"])]
         parts.append(g[[*others, "snr_db", "n", "n_fail", "p_fail", "p_fail_lo", "p_fail_hi"]]
-                     .assign(meets_down_to_db=floor))
+                     .assign(p_fail_upper_95=upper, no_failure_down_to_db=floor))
     return pd.concat(parts, ignore_index=True)

@@ -11,7 +11,7 @@ import pandas as pd
 from pipeline.inference.intervals import (mean_interval, proportion_interval, success_lower_bound,
                                       tolerance_bound, zero_failure_runs)
 from pipeline.inference.requirements import broken, fails_requirements, not_judged
-from pipeline.vocabulary import METRICS
+from pipeline.vocabulary import METRICS, RUN_STATUSES, TOUCHDOWN_METRICS
 
 CLAIMS = ((0.9973, 0.90),)  # (reliability, confidence) of the zero-failure claim reported
 
@@ -32,6 +32,24 @@ def metric_stats(values: pd.Series, ok: pd.Series) -> dict[str, float]:
         return out | dict(median=np.nan, p95=np.nan, p99=np.nan, max=np.nan, tol_95_95=np.nan)
     return out | dict(median=order_percentile(every, 50), p95=order_percentile(every, 95),
                       p99=order_percentile(every, 99), max=float(np.max(every)), tol_95_95=tolerance_bound(every))
+
+
+def measured(runs: pd.DataFrame, metric: str) -> bool:
+    """A touchdown metric is measured on a descent only: a circle's or hover's are no values, and a
+    diverged run of theirs, counted as +inf, would make its percentiles infinite."""
+    return metric not in TOUCHDOWN_METRICS or bool("trajectory" in runs and (runs["trajectory"] == "descent").any())
+
+
+def no_interval(runs: pd.DataFrame, ok: pd.Series) -> list[str]:
+    """The metrics whose ok runs (two or more) all gave one value: their mean has no interval,
+    since equal values of a random sample do not make its mean known."""
+    out = []
+    for m in (m for m in METRICS if m in runs):
+        x = runs.loc[ok, m].to_numpy(float)
+        x = x[np.isfinite(x)]  # the values its mean is of (metric_stats)
+        if len(x) > 1 and np.ptp(x) == 0:
+            out.append(m)
+    return out
 
 
 def order_percentile(x: np.ndarray, q: float) -> float:
@@ -58,10 +76,12 @@ def case_summary(runs: pd.DataFrame, requirements: dict[str, float]) -> dict[str
     random = is_random(runs)
     counts = runs["status"].value_counts()
     row: dict[str, Any] = {"n": n, "random": random,
-                           **{f"n_{s}": int(counts.get(s, 0)) for s in ("ok", "diverged", "error")}}
+                           **{f"n_{s}": int(counts.get(s, 0)) for s in RUN_STATUSES}}
     ok = runs["status"] == "ok"
     for m in (m for m in METRICS if m in runs):  # a table from an older store may lack a metric
-        row.update({f"{m}_{k}": v for k, v in metric_stats(runs[m], ok).items()})
+        stats = metric_stats(runs[m], ok)
+        row.update({f"{m}_{k}": v if measured(runs, m) else np.nan for k, v in stats.items()})
+    row["mean_no_interval"] = ", ".join(no_interval(runs, ok)) if random else ""
     n_div = row["n_diverged"]
     row["p_diverge"], row["p_diverge_lo"], row["p_diverge_hi"] = proportion_interval(n_div, n)
     n_fail = int(fails_requirements(runs, requirements).sum())

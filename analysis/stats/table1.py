@@ -9,7 +9,7 @@ import pandas as pd
 
 from pipeline.vocabulary import POSITION_AXES
 
-# MODEL.md, "What the paper found" (m^2); one noise realisation per cell in the paper
+# docs/model.md, "What the paper found" (m^2); one noise realisation per cell in the paper
 PAPER = {
     ("linear", math.inf): (0.34, 0.30, 3.40), ("linear", 90.0): (0.40, 0.43, 4.00),
     ("linear", 80.0): (3.30, 1.80, 15.20),
@@ -18,7 +18,7 @@ PAPER = {
     ("weighted_geometric", math.inf): (0.39, 0.29, 0.06), ("weighted_geometric", 90.0): (1.00, 0.45, 0.38),
     ("weighted_geometric", 80.0): (2.97, 2.73, 17.77),
 }
-PAPER_DURATION_S = 100.0  # MODEL.md, "Timing": the paper's flights
+PAPER_DURATION_S = 100.0  # docs/model.md, "Timing": the paper's flights
 FLIGHT = ("noise_model", "duration_s")  # what a cell's runs were flown under, beside the paper's
 
 
@@ -110,8 +110,8 @@ def notes(t: pd.DataFrame) -> list[str]:
     if duration_note(t):
         out.append(duration_note(t))
     out.append("Absolute values differ: the paper gives neither its vehicle nor its circle, and used one "
-               "noise realisation per cell; these numbers are means over seeded replicates of MODEL.md's "
-               "documented estimates, with 95% t intervals.")
+               "noise realisation per cell; these numbers are means over seeded replicates of the "
+               "documented estimates of docs/model.md, with 95% t intervals.")
     return out
 
 
@@ -120,11 +120,11 @@ def noise_note(t: pd.DataFrame, z: dict[str, float]) -> str:
     ``cell`` reads (the table's first), and what that model does with an SNR."""
     worse = [c for c in z if cell(t, c, "SNR 80 dB", "mse_z") > z[c]]
     rel = max(cell(t, c, "SNR 80 dB", "mse_z") / z[c] for c in z)
-    model = t["noise_model"].iloc[0] if "noise_model" in t else "measurement"  # the contract's default
+    model = t["noise_model"].iloc[0] if "noise_model" in t else "measurement"  # the default noise model
     why = ("With the measurement model's sigma = rms(signal) 10^(-SNR/20), 80 dB is 1e-4 of the signal (about "
-           "1 mm of position noise): too little to matter; the process model (MODEL.md, noise models) puts "
+           "1 mm of position noise): too little to matter; the process model (docs/model.md, \"Process noise\") puts "
            "the noise into the flown state at every step instead." if model == "measurement" else
-           "The process model (MODEL.md, noise models) puts the noise into the flown state after every "
+           "The process model (docs/model.md, \"Process noise\") puts the noise into the flown state after every "
            "dynamics step, where the controllers cannot tell it from the motion.")
     return (f"Noise degrades all three: the direction {'agrees' if len(worse) == 3 else 'differs'} "
             f"({len(worse)} of 3 grow); under the {model} model, at SNR 80 dB the vertical MSE grows by "

@@ -17,7 +17,7 @@ from pipeline.store.inventory import take_inventory
 from pipeline.store.store import Store, atomic_write_bytes, atomic_write_table
 
 
-ALWAYS = ("summary.csv", "failure_drivers.csv")  # STUDIES.md's files: written even when empty
+ALWAYS = ("summary.csv", "failure_drivers.csv")  # written even when empty (docs/spec.md, "The command line")
 
 
 def write_analysis(store: Store, result: Analysis) -> list[Path]:
@@ -39,8 +39,12 @@ def headline(result: Analysis) -> list[str]:
     """A few lines a reviewer reads first: outcomes per case, the requirements some runs could not
     be judged on and the loops that miss margins."""
     s = result.summary
+    missed = f"{int(s['n_no_touchdown'].sum())} no touchdown, " if s["n_no_touchdown"].sum() else ""
     lines = [f"{result.name}: {len(result.runs)} runs in {len(s)} cases; "
-             f"{int(s['n_diverged'].sum())} diverged, {int(s['n_error'].sum())} errors"]
+             f"{int(s['n_diverged'].sum())} diverged, {missed}{int(s['n_error'].sum())} errors"]
+    lines += [f"P(safe landing) {r['p_safe']:.4g} [{r['p_safe_lo']:.4g}, {r['p_safe_hi']:.4g}], within "
+              f"{r['landing_radius_m']:g} m {r['p_within']:.4g} ({label}; landing.csv)"
+              for label, r in landing_rows(result)]
     for column in (c for c in s if c.startswith("n_not_judged_") and s[c].sum() > 0):
         lines.append(f"{column.removeprefix('n_not_judged_')}: not judged on {int(s[column].sum())} runs, whose "
                      "metric is empty (n_not_judged in summary.csv)")
@@ -53,6 +57,12 @@ def headline(result: Analysis) -> list[str]:
             per_loop = burning.groupby("loop")["meets_requirement_end"].apply(lambda s: s.astype(bool).mean())
             lines.append("at the end mass (fuel burnt): " + ", ".join(f"{k} {v:.0%}" for k, v in per_loop.items()))
     return lines
+
+
+def landing_rows(result: Analysis) -> list[tuple[str, dict]]:
+    """Each descent case's row of landing.csv with its label (the swept values)."""
+    table = result.landing
+    return [(result.label(r), r) for r in table.to_dict("records")]
 
 
 def analyze_store(store_dir: str | Path, jobs: int = 2, say: Print = print) -> Analysis:

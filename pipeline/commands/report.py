@@ -8,6 +8,7 @@ from pathlib import Path
 from analysis.comparison import compare
 from analysis.figures import all_figures
 from analysis.gate_report import comparison_section, verification_section
+from analysis.landing_figures import landing_figures
 from analysis.report import write_report
 from analysis.verification import verification
 from pipeline.commands import Print
@@ -24,7 +25,7 @@ def report_store(store_dir: str | Path, jobs: int = 2, say: Print = print, basel
     comparison = compare(open_store(baseline).root, open_store(store_dir).root) if baseline is not None else None
     result = analyze_store(store_dir, jobs, say)
     folder = Path(store_dir) / "analysis"
-    figures = all_figures(result, Path(store_dir), folder)
+    figures = all_figures(result, Path(store_dir), folder) + landing_figures(result, folder)
     for f in figures:
         say(f"wrote {f}")
     extra: list[str] = []

@@ -16,6 +16,7 @@ from pipeline.expand.adaptive import progress, stored_rows
 from pipeline.store.inventory import STATE_COLUMNS, study_rows, take_inventory, version_rows
 from pipeline.store.store import Store, StoredRows
 from pipeline.version import CODE_VERSION
+from pipeline.vocabulary import RUN_STATUSES
 
 
 def open_store(store_dir: str | Path) -> Store:
@@ -47,7 +48,7 @@ def store_status(store_dir: str | Path, say: Print = print) -> dict[str, int]:
         planned = run_ids_within(spec, limits(case_states(spec, rows)))
         inv, missing = replace(inv, expected=planned | inv.done), len(planned - inv.done)
     counts = {"expected": len(inv.expected), "done": len(inv.done), "missing": missing,
-              **{s: inv.statuses.get(s, 0) for s in ("ok", "diverged", "error")},
+              **{s: inv.statuses.get(s, 0) for s in RUN_STATUSES},
               "stale": inv.stale, "foreign": inv.foreign, "corrupt_files": len(stored.corrupt)}
     say(f"store {store.root} ({spec.name}, code version {version}): "
         + ", ".join(f"{k} {v}" for k, v in counts.items()))

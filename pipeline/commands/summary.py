@@ -12,7 +12,7 @@ from pipeline.spec.study import Spec
 from pipeline.store.inventory import STATE_COLUMNS, study_rows, version_rows
 from pipeline.store.store import Store
 from pipeline.version import CODE_VERSION
-from pipeline.vocabulary import MSE_METRICS
+from pipeline.vocabulary import MSE_METRICS, RUN_STATUSES
 
 
 def summary_text(spec: Spec, store: Store, expected: set[str]) -> str:
@@ -29,13 +29,14 @@ def legend(spec: Spec, unjudged: bool) -> str:
     text = "P(fail): the runs that did not end ok or broke a requirement"
     text += f"; {names}: the ok runs that broke each" if names else ""
     if unjudged:
-        text += ("; not judged: the ok runs with an empty metric (osc_tilt_deg below 40 s of flight), "
-                 "whose requirement on it is not judged")
+        text += ("; not judged: the ok runs with an empty metric (osc_tilt_deg below 40 s of flight, a touchdown "
+                 "metric off a descent), whose requirement on it is not judged")
     return text
 
 
 def summary_table(spec: Spec, rows: pd.DataFrame) -> pd.DataFrame:
-    """Per case: runs stored, ok / diverged / error counts, mean MSE x, y, z, P(fail) (runs that did
+    """Per case: runs stored, ok / diverged / (when some descent did not land) no_touchdown / error
+    counts, mean MSE x, y, z, P(fail) (runs that did
     not end ok or broke a requirement) and, per requirement, the ok runs that broke it; ``not
     judged`` when some ok run's metric was empty (a requirement on it is then not judged)."""
     labels = {c.case_id: case_label(c.values) for c in cases(spec)}
@@ -47,7 +48,7 @@ def summary_table(spec: Spec, rows: pd.DataFrame) -> pd.DataFrame:
         flags["not judged"] = unjudged
     g = rows.assign(**flags).groupby("case_id", sort=False)
     out = pd.DataFrame({"n": g.size()})
-    for status in ("ok", "diverged", "error"):
+    for status in (s for s in RUN_STATUSES if s != "no_touchdown" or (rows["status"] == s).any()):
         out[status] = g["status"].apply(lambda s, status=status: int((s == status).sum()))
     for m in MSE_METRICS:
         out[m] = g[m].mean()

@@ -19,7 +19,7 @@ def verify_store(store_dir: str | Path, reliability: float | None = None, confid
     path = write_verification(result, store.analysis)
     say(result.headline())
     say(text_table(verdicts_view(result)))
-    for line in result.unjudged:
+    for line in result.unjudged + result.gate_notes():
         say(line)
     say(f"wrote {path}")
     return result

@@ -19,6 +19,7 @@ from threadpoolctl import threadpool_limits
 
 from pipeline.execute import interrupts
 from pipeline.execute.progress import progress
+from pipeline.execute.loading import LOADING
 from pipeline.execute.tasks import run_batch, run_batch_here
 from pipeline.expand.run import Run
 from pipeline.sim.lanes import W
@@ -87,7 +88,9 @@ def backend_config(stack: ExitStack, backend: str, jobs: int, scheduler: str | N
     """Enter joblib's configuration for ``jobs`` threads (BLAS pinned to one thread meanwhile),
     ``jobs`` loky processes or an existing dask cluster."""
     if backend == "threads":
-        stack.enter_context(threadpool_limits(limits=1))
+        with LOADING:  # threadpoolctl scans the loaded libraries: never while the warm-up imports
+            limits = threadpool_limits(limits=1)
+        stack.enter_context(limits)
         stack.enter_context(parallel_config(backend="threading", n_jobs=jobs))
     elif backend == "loky":
         stack.enter_context(parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1))

@@ -15,45 +15,50 @@ from __future__ import annotations
 
 import os
 import threading
+from types import ModuleType
 from typing import TYPE_CHECKING
+
+from pipeline.execute.loading import LOADING
 
 if TYPE_CHECKING:
     from pipeline.execute.worker import Outcome
     from pipeline.expand.run import Run
 
 
+def worker_module() -> ModuleType:
+    """``pipeline.execute.worker``, imported (numba and the simulator with it) under ``LOADING``."""
+    with LOADING:
+        from pipeline.execute import worker
+
+    return worker
+
+
 def run_batch(runs: list[Run], trace_hz: int, parent: int | None = None) -> list[Outcome]:
     """In a worker: ``worker.run_batch`` (simulate a batch, never raise)."""
-    from pipeline.execute import worker
-
-    return worker.run_batch(runs, trace_hz, parent)
+    return worker_module().run_batch(runs, trace_hz, parent)
 
 
 def run_batch_here(runs: list[Run], trace_hz: int) -> list[Outcome]:
     """In a thread of this process: ``worker.simulate_runs``. The study pinned BLAS to one thread
     around all of its batches (``backend_config``): threadpoolctl sets a library's global thread
     count, which threads entering and leaving their own limits at once would race on."""
-    from pipeline.execute import worker
-
-    return worker.simulate_runs(runs, trace_hz)
+    return worker_module().simulate_runs(runs, trace_hz)
 
 
 def load_kernel() -> None:
     """Import the worker code and load the compiled kernel into this process; then the store
     reader's modules (pyarrow.dataset and pandas, for the summary), which no run waits for."""
-    from pipeline.execute.worker import ensure_kernel  # what run_batch_here imports
-
-    ensure_kernel()
-    import pandas  # noqa: F401
-    import pyarrow.dataset  # noqa: F401
+    worker_module().ensure_kernel()
+    with LOADING:
+        import pandas  # noqa: F401
+        import pyarrow.dataset  # noqa: F401
 
 
 def warm(parent: int) -> None:
     """In a worker: tie it to its parent, import the worker code and load the kernel."""
-    from pipeline.execute.worker import ensure_kernel, tie_to_parent
-
-    tie_to_parent(parent)
-    ensure_kernel()
+    worker = worker_module()
+    worker.tie_to_parent(parent)
+    worker.ensure_kernel()
 
 
 def start_warmup(backend: str, jobs: int) -> threading.Thread | None:

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from threadpoolctl import threadpool_limits
 
+from pipeline.execute.loading import LOADING
 from pipeline.expand.run import Run
 from pipeline.sim.kernel import Timing
 from pipeline.sim.flight import fly_prepared, prepare, timing
@@ -57,8 +58,10 @@ def ensure_kernel() -> None:
     """Load (or compile, ~30 s the first time) the kernel once per process, with a run too short
     to time: the first batch's ``wall_s`` would otherwise hold it."""
     if not _loaded.is_set():
-        fly_prepared(*tiny_run())
-        _loaded.set()
+        with LOADING:  # numba's cache load imports extension modules: never during a library scan
+            if not _loaded.is_set():
+                fly_prepared(*tiny_run())
+                _loaded.set()
 
 
 def tiny_run() -> tuple[Timing, list[dict]]:
@@ -90,7 +93,9 @@ def run_batch(runs: list[Run], trace_hz: int, parent: int | None = None) -> list
     pid of the `pipeline run` that owns this worker process (loky), if it is one."""
     if parent is not None and parent != os.getpid():
         tie_to_parent(parent)
-    with threadpool_limits(limits=1):
+    with LOADING:  # a scan of the loaded libraries, never during another thread's import (loading.py)
+        limits = threadpool_limits(limits=1)
+    with limits:
         return simulate_runs(runs, trace_hz)
 
 

@@ -29,6 +29,7 @@ from pipeline.expand.points import Evaluate, case_seed, point_run
 from pipeline.expand.rare_event import (LimitState, RareResult, event_threshold, in_failure_set, limit_value,
                                         threshold_event)
 from pipeline.expand.cases import Case, replicate_seed
+from pipeline.inference.rare_coverage import approximate
 from pipeline.spec.joint import column_names, openturns_distribution
 from pipeline.spec.study import Spec
 
@@ -118,7 +119,7 @@ def importance(spec: Spec, case: Case, evaluate: Evaluate) -> RareResult:
     ci = res.getProbabilityDistribution().computeBilateralConfidenceInterval(0.95)
     return RareResult(res.getProbabilityEstimate(), res.getCoefficientOfVariation(), 2, [], len(stages.distinct),
                       max(0.0, ci.getLowerBound()[0]), min(1.0, ci.getUpperBound()[0]), "", r.samples,
-                      f"normal over {r.samples} independent weighted samples", points, betas)
+                      approximate("importance", f"normal over {r.samples} independent weighted samples"), points, betas)
 
 
 def design_points(event, joint, limit: LimitState, budget: int, threshold: float) -> tuple[list, bool]:

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.inference.intervals import (clopper_pearson_halfwidths, mean_interval, proportion_interval,
-                                      success_lower_bound)
+                                      success_lower_bound, success_upper_bound)
 from pipeline.inference.sequential import Design, claim_design, interval, look_sizes, operating, stopping_design
 from pipeline.inference.requirements import fails_requirements
 from pipeline.expand.cases import cases, expand
@@ -59,7 +59,8 @@ class Judgement(NamedTuple):
 def judge(rows: pd.DataFrame, failed: np.ndarray, spec: Spec, claimed: str) -> Judgement:
     """The targets on these rows (one case's replicates 0..n-1, n a look of the design; ``failed``
     says which failed a requirement). ``claimed`` is the claim's verdict at an earlier look: a
-    crossing is final, so that the claim's error is that of its design alone."""
+    crossing is final, so that the claim's error is that of its design alone. A metric whose values
+    are all the same has no interval (``mean_interval``): its half-width is infinite, never met."""
     st = spec.stopping
     n = len(rows)
     fails = int(failed.sum())
@@ -109,6 +110,15 @@ class Estimate:
     how: str
 
 
+def no_exact_bound(st: Stopping, state: CaseState) -> str:
+    """Why a case has no exact sequential bound: it is open, or more than its failure count chose its stop."""
+    if not state.closed:
+        return "the case is still open"
+    if st.mean_halfwidth:
+        return "a mean half-width target chose when to stop"
+    return "the claim's crossing and the P(fail) half-width chose when to stop"
+
+
 def estimate(st: Stopping, state: CaseState) -> Estimate:
     """P(fail) and its interval: exact for the sequential design (stagewise ordering) when the
     rule depends on one failure count per look and the case has stopped; else the fixed-n
@@ -126,21 +136,52 @@ def estimate(st: Stopping, state: CaseState) -> Estimate:
         return Estimate(f / n, lo, hi, 1.0 - interval(design, k, f, sided="upper")[1],
                         "exact for the sequential design (stagewise ordering)")
     p, lo, hi = proportion_interval(f, n)
-    why = ("the case is still open" if not state.closed else "a mean half-width target chose when to stop"
-           if st.mean_halfwidth else "the claim's crossing and the P(fail) half-width chose when to stop")
+    why = no_exact_bound(st, state)
     return Estimate(p, lo, hi, success_lower_bound(f, n),
                     f"fixed-n Clopper-Pearson on a sample whose size the data chose ({why}): it may hold P(fail) "
                     "less often than 95%")
 
 
-def success_bound(st: Stopping, state: CaseState, confidence: float) -> float:
-    """The one-sided lower bound on success at ``confidence`` after a closed case, exact for the
-    sequential design; NaN when no binomial computation covers the rule or the case is open."""
-    design = rule_design(st)
-    if not state.closed or not state.random or design is None:
+def success_bound(st: Stopping, state: CaseState, confidence: float, upper: bool = False) -> float:
+    """The one-sided lower (or ``upper``) bound on success at ``confidence`` after a closed case,
+    exact for the sequential design; NaN when no binomial computation covers the rule or the case
+    is open."""
+    if not state.closed or not state.random or rule_design(st) is None:
         return math.nan
-    k = design.looks.index(state.judged)
-    return 1.0 - interval(design, k, state.failures, confidence, sided="upper")[1]
+    bounds = success_bounds(st, state, confidence)
+    return bounds.upper if upper else bounds.lower
+
+
+class SuccessBounds(NamedTuple):
+    """One-sided lower and upper bounds on a case's success probability, each at the confidence
+    asked, and how they were made (``exact``: the design's own; ``conservative``: a union over looks)."""
+
+    lower: float
+    upper: float
+    kind: str
+    how: str
+
+
+def success_bounds(st: Stopping, state: CaseState, confidence: float) -> SuccessBounds:
+    """What a [stopping] case's failures bound its success probability by, at ``confidence``: exact
+    for the sequential design (stagewise ordering) when the rule depends on one failure count per
+    look and the case has stopped; otherwise each bound is Clopper-Pearson's at 1 - (1 - confidence)
+    / K over the K looks (Bonferroni), which holds whatever chose the look it rests on, where the
+    fixed-n bound would not."""
+    n, f = state.judged, state.failures
+    design = rule_design(st)
+    if state.closed and design is not None:
+        k = design.looks.index(n)
+        lower = 1.0 - interval(design, k, f, confidence, sided="upper")[1]
+        upper = 1.0 - interval(design, k, f, 2.0 * confidence - 1.0)[0]  # one tail of a two-sided interval
+        return SuccessBounds(lower, upper, "exact",
+                             "the sequential design's exact one-sided bound (stagewise ordering)")
+    looks = len(look_sizes(st.batch, st.max_replicates))
+    level = 1.0 - (1.0 - confidence) / looks
+    why = no_exact_bound(st, state)
+    return SuccessBounds(success_lower_bound(f, n, level), success_upper_bound(f, n, level), "conservative",
+                         f"Clopper-Pearson at {level:.6g}, Bonferroni over the design's {looks} looks ({why}: no "
+                         "exact sequential bound)")
 
 
 def design_figures(st: Stopping) -> dict[str, float]:

@@ -30,6 +30,7 @@ from scipy import stats
 from pipeline.expand.points import Evaluate, case_seed, point_run
 from pipeline.expand.rare_event import LimitState, RareResult, event_threshold, limit_value, threshold_event
 from pipeline.expand.cases import Case, replicate_seed
+from pipeline.inference.rare_coverage import approximate
 from pipeline.spec.joint import openturns_distribution
 from pipeline.spec.study import Spec
 
@@ -55,15 +56,16 @@ def subset(spec: Spec, case: Case, evaluate: Evaluate) -> RareResult:
     short = [x.short for x in reps if x.short]
     if short:
         floor = r.p0 ** r.max_levels
-        below = all(x.below_floor for x in reps)  # every one ran out of levels: P(fail) is below the floor
+        below = all(x.below_floor for x in reps)  # every one ran out of levels before the failure set
         note = (f"{len(short)} of {len(reps)} replications stopped short of the failure set "
-                f"({'; '.join(sorted(set(short)))}): " + (f"P(fail) < p0^max_levels = {floor:g}" if below else
-                                                        "no estimate"))
-        lo, hi = (0.0, floor) if below else (math.nan, math.nan)
-        return RareResult(math.nan, math.nan, levels, thresholds, n_runs, lo, hi, note, len(reps), "none: no estimate")
+                f"({'; '.join(sorted(set(short)))}): no estimate" +
+                (f"; their levels fell below p0^max_levels = {floor:g} first, which is where they stopped, "
+                 "no confidence bound on P(fail)" if below else ""))
+        return RareResult(math.nan, math.nan, levels, thresholds, n_runs, math.nan, math.nan, note, len(reps),
+                          "none: no estimate")
     p, cov, lo, hi = combined([x.p_fail for x in reps])
-    return RareResult(p, cov, levels, thresholds, n_runs, lo, hi, "", len(reps),
-                      f"lognormal over {len(reps)} independent replications (Student t, {len(reps) - 1} dof)")
+    return RareResult(p, cov, levels, thresholds, n_runs, lo, hi, "", len(reps), approximate(
+        "subset", f"lognormal over {len(reps)} independent replications (Student t, {len(reps) - 1} dof)"))
 
 
 def combined(estimates: list[float]) -> tuple[float, float, float, float]:

@@ -1,5 +1,5 @@
-"""Interval estimates: t intervals of means and exact binomial intervals (scipy.stats), order-statistic
-bounds and the success-run size (OpenTURNS' Wilks)."""
+"""Interval estimates: t intervals of means, exact binomial intervals, order-statistic bounds and the
+success-run size, all from scipy.stats' binomial and beta (no library's convention for small n)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,10 @@ CONFIDENCE = 0.95
 
 
 def mean_interval(values: np.ndarray, confidence: float = CONFIDENCE) -> tuple[float, float, float]:
-    """(mean, low, high): Student-t interval of the mean; exact when every value is the same."""
+    """(mean, low, high): Student-t interval of the mean. No interval (NaN ends) from one value, nor
+    when every value is the same: equal values of a random sample do not make its mean known (ten
+    zeros of a metric that is 1 in a fifth of runs come 11% of the time), and the t interval would
+    have zero width."""
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
     if len(x) == 0:
@@ -20,9 +23,9 @@ def mean_interval(values: np.ndarray, confidence: float = CONFIDENCE) -> tuple[f
     mean = float(np.mean(x))
     if len(x) == 1:
         return mean, math.nan, math.nan
+    if np.ptp(x) == 0.0:
+        return mean, math.nan, math.nan
     sem = float(stats.sem(x))
-    if sem == 0.0:
-        return mean, mean, mean
     lo, hi = stats.t.interval(confidence, len(x) - 1, loc=mean, scale=sem)
     return mean, float(lo), float(hi)
 
@@ -64,37 +67,41 @@ def success_upper_bound(failures: int, n: int, confidence: float = CONFIDENCE) -
     return float(ci.high)
 
 
-def quantile_confidence(coverage: float, confidence: float):
-    """OpenTURNS' order-statistic bounds of a quantile (Wilks), where this version keeps them."""
-    try:
-        from openturns import QuantileConfidence
-    except ImportError:  # openturns < 1.28 has it among the experimental classes
-        from openturns.experimental import QuantileConfidence
-    return QuantileConfidence(coverage, confidence)
+def upper_order_rank(n: int, coverage: float, confidence: float) -> int:
+    """The 0-based rank k of the smallest order statistic X_(k+1) of n that lies above the
+    ``coverage`` quantile with probability at least ``confidence`` (Wilks): P(X_(k+1) >= q) is
+    P(Binomial(n, coverage) <= k), scipy's binomial cdf. n when no rank suffices."""
+    if n == 0:
+        return 0
+    cdf = stats.binom.cdf(np.arange(n), n, coverage)
+    return int(np.searchsorted(cdf, confidence, side="left"))
 
 
 def tolerance_bound(values: np.ndarray, coverage: float = 0.95, confidence: float = 0.95) -> float:
-    """One-sided upper tolerance bound by order statistic (Wilks, OpenTURNS' QuantileConfidence):
-    the smallest order statistic that is above the ``coverage`` quantile with probability at least
-    ``confidence``. NaN values are left out; +inf values (runs worse than any value) count, so a
-    bound that falls on one is +inf. NaN when even the largest value does not suffice (n < 59 for
-    95/95)."""
+    """One-sided upper tolerance bound by order statistic (Wilks): the smallest order statistic
+    that is above the ``coverage`` quantile with probability at least ``confidence``. NaN values
+    are left out; +inf values (runs worse than any value) count, so a bound that falls on one is
+    +inf. NaN when even the largest value does not suffice (n < 59 for 95/95)."""
     x = np.asarray(values, dtype=float)
     x = np.sort(x[~np.isnan(x)])
     n = len(x)
     if n == 0:
         return math.nan
-    k = quantile_confidence(coverage, confidence).computeUnilateralRank(n)  # 0-based; n when none
+    k = upper_order_rank(n, coverage, confidence)
     return float(x[k]) if k < n else math.nan
 
 
 def zero_failure_runs(reliability: float, confidence: float) -> int:
-    """Runs with no failure needed to claim ``reliability`` at ``confidence`` (success-run theorem:
-    Wilks' sample size for the largest of n values, OpenTURNS' ``Wilks.ComputeSampleSize`` with
-    margin index 0)."""
-    import openturns as ot
-
-    return int(ot.Wilks.ComputeSampleSize(reliability, confidence, 0))
+    """Runs with no failure needed to claim ``reliability`` at ``confidence`` (the success-run
+    theorem, Wilks' size for the largest of n values): the least n with reliability^n <= 1 - confidence."""
+    if not (0.0 < reliability < 1.0 and 0.0 < confidence < 1.0):
+        raise ValueError(f"reliability and confidence must lie in (0, 1), not {reliability}, {confidence}")
+    n = max(1, math.ceil(math.log1p(-confidence) / math.log(reliability)))
+    while n > 1 and reliability ** (n - 1) <= 1.0 - confidence:  # the float log ratio may overshoot
+        n -= 1
+    while reliability ** n > 1.0 - confidence:  # or fall short
+        n += 1
+    return n
 
 
 def spearman_interval(x: np.ndarray, y: np.ndarray, confidence: float = CONFIDENCE

@@ -2,7 +2,7 @@
 
 A run that did not end ok fails. An ok run breaks a requirement when its metric
 passes the bound. When the metric is empty (NaN: the ``osc_tilt_deg`` of a run
-that flew less than 40 s, MODEL.md "Oscillation") the requirement is not
+that flew less than 40 s, docs/model.md, "Oscillation") the requirement is not
 judged for that run: neither a pass nor a failure, and counted apart. pandas
 only (no scipy.stats), so that `pipeline run`'s table loads nothing more.
 """

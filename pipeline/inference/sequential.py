@@ -6,10 +6,13 @@ look says, so the claim's boundaries spend its error over the looks: at look
 k the cumulative probability, under a true reliability of exactly the claimed
 one, of having shown the claim (failures <= lower_k) is at most
 alpha ln(1 + k) / ln(1 + K), and likewise for refuting it (failures >=
-upper_k); alpha = 1 - confidence. This log-of-the-look spending is a Pocock-
-like function of the look count: most of alpha is at hand early, where a
-vehicle much better than claimed is shown, and the rest is spread thinly over
-the many later looks. Every figure comes from the same recursion: the design's
+upper_k); alpha = 1 - confidence. The spending runs on the look count, not on
+the share of runs n_k / n_K, and is front-loaded: it spends ln 2 / ln(1 + K)
+of alpha at the first look, 16.9% of it at the first of 60 looks, where
+Pocock's spending function (Lan and DeMets, alpha ln(1 + (e - 1) k / K))
+spends 2.8% and O'Brien-Fleming's almost none. A vehicle much better than
+claimed is shown early, and the rest of alpha is spread thinly over the many
+later looks. Every figure comes from the same recursion: the design's
 exact error rates and expected runs, and an exact interval for P(fail) after
 the case stopped (stagewise ordering, Jennison and Turnbull 2000, ch. 8.4).
 """

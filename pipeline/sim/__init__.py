@@ -1,4 +1,4 @@
-"""The simulator: the paper's lander, its three cascade controllers and noise (MODEL.md).
+"""The simulator: the paper's lander, its three cascade controllers and noise (docs/model.md).
 
 ``RunParams`` and ``ParamError`` are plain Python. ``simulate``,
 ``simulate_batch`` and ``RunResult`` (pipeline/sim/flight.py) load the compiled

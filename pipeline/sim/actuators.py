@@ -1,4 +1,4 @@
-"""The engines as the flown vehicle has them (MODEL.md, Campaign dispersions): each engine's thrust
+"""The engines as the flown vehicle has them (docs/model.md, "Campaign dispersions"): each engine's thrust
 scale, an engine that fails, a transport delay from an attitude update to the engines and a
 first-order lag of every engine toward its command.
 

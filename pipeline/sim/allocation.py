@@ -1,4 +1,5 @@
-"""Control allocation (MODEL.md, Sec. 2.5): the engines' commanded thrusts of a thrust and moments.
+"""Control allocation (docs/model.md, "Control allocation"; the paper's Sec. 2.5): the engines' commanded
+thrusts of a thrust and moments.
 
 T_cmd = B+ [u1, M1, M2, M3], B+ the pseudo-inverse of the engines' allocation matrix
 (pipeline/sim/engines.py), clipped to the thrust limits; the update is saturated when any

@@ -1,4 +1,4 @@
-"""Sensor biases (MODEL.md, Campaign dispersions, ``[noise]``): constant offsets of the measurement.
+"""Sensor biases (docs/model.md, "Sensor biases"; ``[noise]``): constant offsets of the measurement.
 
 A bias row is laid out as the measurement (``layouts.MEASURED_POSITION`` ...): position, velocity,
 ZXY Euler angles (roll, pitch, yaw) and body rates. It is added after the noise, whose sigma

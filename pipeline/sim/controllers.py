@@ -1,4 +1,4 @@
-"""The three cascade controllers of MODEL.md: linear PD, geometric, weighted geometric.
+"""The three cascade controllers of docs/model.md, "Controllers": linear PD, geometric, weighted geometric.
 
 Each controller has a position loop (2 Hz: thrust u1 and attitude target) and
 an attitude loop (10 Hz: body moments M). Both read one measurement vector
@@ -48,7 +48,7 @@ def integrate(integral: np.ndarray, e: tuple[float, float, float], gains: Gains,
 def position_loop(kind: int, meas: np.ndarray, ref: np.ndarray, model: Body, gains: Gains,
                   integral: np.ndarray, T: float) -> tuple[float, np.ndarray, np.ndarray]:
     """Thrust u1, desired rotation R_d and desired ZXY Euler angles from one measurement; the
-    integral of the position errors (updated in place) adds ki times it (MODEL.md, integral action)."""
+    integral of the position errors (updated in place) adds ki times it (docs/model.md, "Integral action")."""
     p, v, a = DESIRED_POSITION, DESIRED_VELOCITY, DESIRED_ACCELERATION
     mp, mv = MEASURED_POSITION, MEASURED_VELOCITY
     ex, ey, ez = ref[p] - meas[mp], ref[p + 1] - meas[mp + 1], ref[p + 2] - meas[mp + 2]

@@ -1,4 +1,4 @@
-"""The divergence checks of a dynamics step (MODEL.md, Outputs: ``status``): the code a run
+"""The divergence checks of a dynamics step (docs/model.md, "Status and divergence"): the code a run
 stops with, or 0 while it flies on.
 
 In order: the state is not finite, the tilt passes its limit, the altitude goes below 0, the

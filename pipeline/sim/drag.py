@@ -1,4 +1,4 @@
-"""Aerodynamic drag at the centre of mass (MODEL.md, Campaign dispersions, ``[environment]``):
+"""Aerodynamic drag at the centre of mass (docs/model.md, "Wind, gusts and drag"; ``[environment]``):
 F = 1/2 rho C_d A |w - v| (w - v), inertial, w the air's velocity (wind plus gust).
 
 It depends on the velocity, so it enters every RK4 stage (``dynamics.rk4_variant(drag=True)``),

@@ -1,10 +1,10 @@
-"""Rigid-body dynamics of MODEL.md (Eq. 1-3) and one classical RK4 step of one lane of a batch
-(with the drag of moving air in each stage, in its drag variant).
+"""Rigid-body dynamics (docs/model.md, "Rigid-body dynamics"; the paper's Eq. 1-3) and one classical RK4
+step of one lane of a batch (with the drag of moving air in each stage, in its drag variant).
 
 State (13, rows X..R of ``pipeline/sim/lanes.py``): position x, velocity v
 (inertial), quaternion q (scalar first, body to inertial), body rate w. The
 body-frame engine force and torque are held over the step. The inertia is
-diagonal (principal axes along the body axes, as MODEL.md's vehicle gives it).
+diagonal (principal axes along the body axes, as docs/model.md, "The vehicle" gives it).
 Written in plain floats, with 1/m and 1/J precomputed, so that the lane loop
 of the kernel compiles to SIMD code.
 """

@@ -1,6 +1,6 @@
 """The eight fixed throttleable engines: geometry, allocation matrix and its pseudo-inverse.
 
-MODEL.md, "Engines" and "Control allocation": column i of the 4x8 matrix B is
+docs/model.md, "Engines" and "Control allocation": column i of the 4x8 matrix B is
 [d_i . b3 ; p_i x d_i], and commanded thrusts are B+ [u1, M1, M2, M3].
 """
 
@@ -65,7 +65,7 @@ def msl_engines(
 
 
 def misaligned(directions: np.ndarray, misalignment_deg: np.ndarray) -> np.ndarray:
-    """The flown directions (MODEL.md, Campaign dispersions): engine i's d_i turned by eps_i1 about
+    """The flown directions (docs/model.md, "Misalignment"): engine i's d_i turned by eps_i1 about
     body x, then eps_i2 about body y, d_i' = Ry(eps_i2) Rx(eps_i1) d_i (8 x 2 angles in degrees)."""
     out = np.empty_like(directions)
     for i, (a, b) in enumerate(np.deg2rad(np.asarray(misalignment_deg, dtype=float))):
@@ -85,7 +85,7 @@ def flown_geometry(engines: EngineSet, cg_offset_m: np.ndarray,
 
 
 def aware_pinv(engines: EngineSet, out: int) -> np.ndarray:
-    """The allocation that knows engine ``out`` has failed (MODEL.md, Campaign dispersions): the
+    """The allocation that knows engine ``out`` has failed (docs/model.md, "Engine-out and allocation"): the
     pseudo-inverse of the seven remaining columns of B, the failed engine's row zero (8 x 4)."""
     keep = [i for i in range(N_ENGINES) if i != out]
     pinv = np.zeros((N_ENGINES, 4))

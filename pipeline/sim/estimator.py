@@ -1,4 +1,4 @@
-"""The state estimator of MODEL.md ("Beyond the paper"): a discrete Kalman filter at the attitude rate.
+"""The state estimator (docs/model.md, "State estimator"): a discrete Kalman filter at the attitude rate.
 
 Six independent two-state filters, one per axis: position and velocity of x, y, z (input: the
 acceleration that the commanded thrust gives along the estimated thrust axis, gravity

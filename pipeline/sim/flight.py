@@ -8,7 +8,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pipeline.sim.codes import CONTROLLER_KINDS, DIVERGENCE_CAUSES, STATUS_OK, TRACE_COLUMNS, TRAJECTORY_KINDS
+from pipeline.sim.codes import (CONTROLLER_KINDS, DIVERGENCE_CAUSES, NO_TOUCHDOWN, NO_TOUCHDOWN_CAUSE, STATUS_OK,
+                                TOUCHED, TRACE_COLUMNS, TRAJECTORY_KINDS)
 from pipeline.sim.engines import N_ENGINES, EngineSet, aware_pinv, flown_geometry, msl_engines
 from pipeline.sim.kernel import fly
 from pipeline.sim.lanes import W
@@ -28,10 +29,10 @@ G0 = 9.80665  # standard gravity for the rocket equation (m/s^2)
 
 @dataclass(frozen=True)
 class RunResult:
-    """The outputs of one run (MODEL.md, "Outputs of one run")."""
+    """The outputs of one run (docs/model.md, "Outputs of one run")."""
 
-    status: str  # "ok" or "diverged"
-    cause: str  # why it diverged; "" when ok
+    status: str  # "ok", "diverged" or (a descent that did not land) "no_touchdown"
+    cause: str  # why it diverged or did not land; "" when ok
     metrics: dict[str, float]  # mse_x ... final_err_m, t_end_s
     trace: pd.DataFrame | None  # decimated time series, when asked for
 
@@ -103,7 +104,8 @@ def prepare(p: RunParams, t: Timing) -> dict[str, np.ndarray]:
         relative[:N_SENSOR_GROUPS], absolute[:N_SENSOR_GROUPS] = 0.0, -1.0
     return dict(
         controller=CONTROLLER_KINDS[p.controller], trajectory=TRAJECTORY_KINDS[p.trajectory],
-        trajectory_params=np.array([p.radius_m, p.period_s, p.altitude_m], dtype=float),  # TRAJECTORY_PARAMS
+        trajectory_params=np.array([p.radius_m, p.period_s, p.altitude_m, *p.start_m, p.approach_s,  # TRAJECTORY_PARAMS
+                                    p.terminal_altitude_m, p.touchdown_speed_m_s, p.leg_height_m], dtype=float),
         plant=np.array(true_body(p)), model=np.array(nominal_body(p)), gains=np.array(gains(p)),
         limits=np.array(Limits(thrust_min=p.thrust_min_n, thrust_max=p.thrust_max_n,
                                cos_tilt_limit=math.cos(math.radians(p.tilt_limit_deg)),
@@ -187,8 +189,8 @@ def result(metrics: np.ndarray, trace: np.ndarray | None) -> RunResult:
     if trace is not None:
         import pandas as pd  # only for a kept trace: a worker that keeps none starts faster
     return RunResult(
-        status="ok" if code == STATUS_OK else "diverged",
-        cause=DIVERGENCE_CAUSES.get(code, ""),
+        status="ok" if code in (STATUS_OK, TOUCHED) else "no_touchdown" if code == NO_TOUCHDOWN else "diverged",
+        cause=NO_TOUCHDOWN_CAUSE if code == NO_TOUCHDOWN else DIVERGENCE_CAUSES.get(code, ""),
         metrics=values,
         trace=pd.DataFrame(trace, columns=list(TRACE_COLUMNS)) if trace is not None else None,
     )

@@ -1,4 +1,4 @@
-"""Fuel depletion (MODEL.md, Campaign dispersions, ``fuel_depletion``): the true mass falls by
+"""Fuel depletion (docs/model.md, "Fuel depletion"; ``fuel_depletion``): the true mass falls by
 m_dot = -sum T_i / (Isp g0) and the true inertia scales with m / m0.
 
 Each dynamics step burns (sum T) dt / (Isp g0), exact for the thrust held over the step, and the

@@ -1,4 +1,4 @@
-"""The wind the vehicle flies in (MODEL.md, Campaign dispersions, ``[environment]``): a constant wind
+"""The wind the vehicle flies in (docs/model.md, "Wind, gusts and drag"; ``[environment]``): a constant wind
 plus a first-order Gauss-Markov gust per inertial axis, drawn from the run's own generator.
 
 The gust is updated at every attitude update and held over the period, h = 1 / attitude_hz, by the

@@ -1,4 +1,4 @@
-"""The start state (MODEL.md, Campaign dispersions, ``[initial]``): the trajectory's start (at rest and
+"""The start state (docs/model.md, "Initial errors"; ``[initial]``): the trajectory's start (at rest and
 level at x_d(0)) plus the run's initial errors of position, velocity (inertial), ZXY attitude and body rate.
 """
 

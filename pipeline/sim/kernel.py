@@ -1,4 +1,5 @@
-"""The compiled flight loop: it calls the effects, each in its own module, in the order of MODEL.md.
+"""The compiled flight loop: it calls the effects, each in its own module, in the order of
+docs/model.md, "One attitude update and one dynamics step, in order".
 
 It flies a batch of up to ``W`` runs of one timing side by side (the batch
 table of ``pipeline/sim/lanes.py``; the batch's inputs and the outputs are laid
@@ -18,10 +19,10 @@ with a lag, fuel depletion or moving air in the batch, the engines' lag
 (``actuators``) and the fuel burn (``fuel``); RK4 (``dynamics``, with drag in
 moving air, ``drag``), process noise (``process_noise``),
 the desired position (``trajectories``), the divergence checks
-(``divergence``) and the running metrics (``metrics``); a trace row
+(``divergence``), a descent's touchdown and the running metrics (``metrics``); a trace row
 (``trace``) every ``steps_per_trace`` steps.
 
-Timing (MODEL.md): at step k the attitude loop updates when k is a multiple of
+Timing (docs/model.md, "Timing"): at step k the attitude loop updates when k is a multiple of
 ``steps_per_attitude`` and the position loop, first, when k is a multiple of
 ``steps_per_position``; both read the one measurement drawn at that instant
 (with ``estimator = "kalman"``, the filter's estimate after it folds that
@@ -40,6 +41,7 @@ from pipeline.sim import lanes as ln
 from pipeline.sim.actuators import (arrived, deliver, engine_thrusts, engines_change, lagged_wrenches, next_change,
                                     start_engines)
 from pipeline.sim.biases import add_bias
+from pipeline.sim.codes import DESCENT, NO_TOUCHDOWN
 from pipeline.sim.controllers import attitude_loop, position_loop
 from pipeline.sim.divergence import divergence_code, state_finite
 from pipeline.sim.dynamics import STATE_SIZE, rk4_lane, rk4_lane_drag
@@ -51,16 +53,17 @@ from pipeline.sim.gusts import blow
 from pipeline.sim.initial import start_state
 from pipeline.sim.latency import next_snapshot, ring_size, slot, snapshot
 from pipeline.sim.lanes import W
-from pipeline.sim.layouts import (DESIRED_POSITION, DRAG_K, ESTIMATOR_ON, EXHAUST_VELOCITY, FAIL_STEP, FUEL_ON, GRAVITY,
-                                  GUST_SIGMA, JXX, JYY, JZZ, LAG_TAU, MASS, MEASUREMENT_SIZE, N_OUTPUTS, PROCESS_ON,
-                                  PROCESS_SIZE, Q_ACCEL, Q_ANGULAR, REFERENCE_SIZE, THRUST_NOISE, WIND, Batch, Limits,
-                                  Timing, as_body, as_gains, as_limits)
-from pipeline.sim.metrics import accumulate, lane_metrics, oscillation
+from pipeline.sim.layouts import (APPROACH, DESIRED_POSITION, DRAG_K, ESTIMATOR_ON, EXHAUST_VELOCITY, FAIL_STEP,
+                                  FUEL_ON, GRAVITY, GUST_SIGMA, JXX, JYY, JZZ, LAG_TAU, LEG_HEIGHT, MASS,
+                                  MEASUREMENT_SIZE, N_OUTPUTS, PROCESS_ON, PROCESS_SIZE, Q_ACCEL, Q_ANGULAR,
+                                  REFERENCE_SIZE, TERMINAL_ALTITUDE, THRUST_NOISE, TOUCHDOWN_SPEED, WIND, Batch,
+                                  Limits, Timing, as_body, as_gains, as_limits)
+from pipeline.sim.metrics import accumulate, lane_metrics, oscillation, touchdown
 from pipeline.sim.process_noise import perturbed
 from pipeline.sim.sensors import measure, measurement_variances
 from pipeline.sim.thrusters import realised_thrusts
 from pipeline.sim.trace import record_trace
-from pipeline.sim.trajectories import advance_desired, circle_form, desired
+from pipeline.sim.trajectories import advance_desired, circle_form, descent_desired, desired, quintic
 
 __all__ = ["Batch", "Limits", "Timing", "fly"]
 
@@ -87,6 +90,22 @@ def start(A: np.ndarray, l: int, b: Batch, dt: float) -> None:
         A[row * W + l] = value
     for i in range(PROCESS_SIZE):  # the batch's process row, in its order, at rows PROCESS ...
         A[(ln.PROCESS + i) * W + l] = b.process[l, i]
+    start_descent(A, l, b.trajectory[l], b.trajectory_params[l])
+
+
+@njit(cache=True)
+def start_descent(A: np.ndarray, l: int, kind: int, params: np.ndarray) -> None:
+    """Lane l's descent rows: its quintic, T1, h1, v_td and leg height; on the other kinds zeros
+    (no descent position) and a leg height of -inf (no touchdown)."""
+    A[ln.LEG * W + l] = -math.inf
+    if kind != DESCENT:
+        return
+    c = quintic(params)
+    for i in range(3):
+        for j in range(4):
+            A[(ln.DESCENT + 4 * i + j) * W + l] = c[i, j]
+    A[ln.APPROACH * W + l], A[ln.TERMINAL * W + l] = params[APPROACH], params[TERMINAL_ALTITUDE]
+    A[ln.SINK * W + l], A[ln.LEG * W + l] = params[TOUCHDOWN_SPEED], params[LEG_HEIGHT]
 
 
 @njit(cache=True)
@@ -133,23 +152,26 @@ def control(A: np.ndarray, l: int, k: int, timing: Timing, b: Batch, update: int
     return saturated
 
 
-def lane_steps(perturb: bool, campaign: bool):
+def lane_steps(perturb: bool, campaign: bool, descent: bool = False):
     """The loop of dynamics steps over the lanes, with or without process noise, with or without
-    the campaign's per-step physics (the engines' lag, the fuel burn, drag in moving air): each
-    flag is a constant of its compiled loop, so the batches without them pay nothing for them;
-    a lane without lag, burn or wind flies the campaign loop with its numbers unchanged."""
+    the campaign's per-step physics (the engines' lag, the fuel burn, drag in moving air), with or
+    without descents (their exact position at every step, and touchdown): each flag is a constant
+    of its compiled loop, so the batches without them pay nothing for them; a lane without lag,
+    burn or wind flies the campaign loop, and a circle or hover the descent loop, with its numbers
+    unchanged."""
     rk4 = rk4_lane_drag if campaign else rk4_lane
 
     @njit(error_model="numpy")
-    def steps(A: np.ndarray, N: np.ndarray, first: int, count: int, n_lanes: int, dt: float) -> None:
-        """``count`` dynamics steps of every lane (step ``first`` of the attitude period first),
-        each followed by its metrics and divergence checks (MODEL.md, Outputs): a lane that has
-        stopped keeps its metrics. Branch-free over the lanes, so that loop vectorises."""
+    def steps(A: np.ndarray, N: np.ndarray, k0: int, first: int, count: int, n_lanes: int, dt: float) -> None:
+        """``count`` dynamics steps of every lane (step ``first`` of the attitude period that starts at
+        step ``k0`` first), each followed by its metrics and divergence checks (docs/model.md, "Outputs
+        of one run"): a lane that has stopped keeps its metrics. Branch-free over the lanes, so that
+        loop vectorises."""
         for j in range(first, first + count):
-            step(A, N, j * ln.NOISE * W, n_lanes, dt)
+            step(A, N, j * ln.NOISE * W, (k0 + j + 1) * dt, n_lanes, dt)
 
     @njit(inline="always", error_model="numpy")
-    def step(A: np.ndarray, N: np.ndarray, base: int, n_lanes: int, dt: float) -> None:
+    def step(A: np.ndarray, N: np.ndarray, base: int, t: float, n_lanes: int, dt: float) -> None:
         if campaign:
             lagged_wrenches(A, n_lanes)
         for l in range(n_lanes):
@@ -161,6 +183,9 @@ def lane_steps(perturb: bool, campaign: bool):
                 new = perturbed(A, N, base, l, new)
             x, y, z, qx, qy = new[ln.X], new[ln.Y], new[ln.Z], new[ln.QX], new[ln.QY]
             xd, yd, zd = advance_desired(A, l)
+            if descent:
+                dx, dy, dz = descent_desired(A, l, t)
+                xd, yd, zd = xd + dx, yd + dy, zd + dz
             ex = x - xd
             ey = y - yd
             ez = z - zd
@@ -168,6 +193,8 @@ def lane_steps(perturb: bool, campaign: bool):
             cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
             finite = state_finite(e2, cos_tilt, new)
             code = divergence_code(A, l, flying, finite, cos_tilt, z, e2)
+            if descent:
+                code = touchdown(A, l, flying, code, new, cos_tilt)
             accumulate(A, l, flying, flying and finite, ex, ey, ez, e2, cos_tilt, dt)
             A[ln.STATUS * W + l] = code if flying else A[ln.STATUS * W + l]
             for i in range(STATE_SIZE):  # a stopped lane flies on unread (its metrics are kept)
@@ -179,6 +206,8 @@ advance = lane_steps(perturb=False, campaign=False)
 advance_perturbed = lane_steps(perturb=True, campaign=False)
 advance_campaign = lane_steps(perturb=False, campaign=True)
 advance_campaign_perturbed = lane_steps(perturb=True, campaign=True)
+advance_descent = lane_steps(perturb=False, campaign=True, descent=True)
+advance_descent_perturbed = lane_steps(perturb=True, campaign=True, descent=True)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -214,6 +243,7 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
     perturbing = np.any(b.process[:, PROCESS_ON] > 0.0)
     per_step = (np.any(b.actuators[:, LAG_TAU] > 0.0) or np.any(b.actuators[:, FUEL_ON] > 0.0)
                 or np.any(b.air[:, DRAG_K] > 0.0))
+    descending = np.any(b.trajectory == DESCENT)
     gust = np.zeros((n_lanes, 3))
     delays = b.latency_steps  # sensor latency: a ring of snapshots per lane (latency.py)
     lagging = np.any(delays > 0)
@@ -266,17 +296,23 @@ def fly(timing: Timing, b: Batch, trace: np.ndarray, rngs: tuple) -> tuple[np.nd
                         snapshot(A, l, k, delays[l], spa, ring[l])
                         next_snap[l] += spa
                 stop = min(stop, np.min(next_snap))
-            if per_step and perturbing:
-                advance_campaign_perturbed(A, N, k - k0, stop - k, n_lanes, timing.dt)
+            if descending and perturbing:
+                advance_descent_perturbed(A, N, k0, k - k0, stop - k, n_lanes, timing.dt)
+            elif descending:
+                advance_descent(A, N, k0, k - k0, stop - k, n_lanes, timing.dt)
+            elif per_step and perturbing:
+                advance_campaign_perturbed(A, N, k0, k - k0, stop - k, n_lanes, timing.dt)
             elif per_step:
-                advance_campaign(A, N, k - k0, stop - k, n_lanes, timing.dt)
+                advance_campaign(A, N, k0, k - k0, stop - k, n_lanes, timing.dt)
             elif perturbing:
-                advance_perturbed(A, N, k - k0, stop - k, n_lanes, timing.dt)
+                advance_perturbed(A, N, k0, k - k0, stop - k, n_lanes, timing.dt)
             else:
-                advance(A, N, k - k0, stop - k, n_lanes, timing.dt)
+                advance(A, N, k0, k - k0, stop - k, n_lanes, timing.dt)
             k = stop
     metrics = np.empty((n_lanes, N_OUTPUTS))
     for l in range(n_lanes):
+        if b.trajectory[l] == DESCENT and A[ln.STATUS * W + l] == 0.0:  # still flying at duration_s
+            A[ln.STATUS * W + l] = float(NO_TOUCHDOWN)
         osc = oscillation(tilts[l], n_updates[l], spa, timing.dt, A[ln.STEPS * W + l] * timing.dt)
         metrics[l] = lane_metrics(A, l, timing.dt, n_updates[l], n_saturated[l],
                                   as_limits(b.limits[l]).exhaust_velocity, osc)

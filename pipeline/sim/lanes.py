@@ -27,10 +27,10 @@ RADIUS, ALTITUDE, COS_STEP, SIN_STEP, COS, SIN = range(GRAVITY + 1, GRAVITY + 7)
 COS_TILT_LIMIT, ERROR2_LIMIT = range(SIN + 1, SIN + 3)
 # the run's metrics so far; STATUS 0 while it flies, then the code of its divergence; STEPS flown
 SQ_X, SQ_Y, SQ_Z, MAX_ERROR2, MIN_COS_TILT, LAST_ERROR2, FUEL, STATUS, STEPS = range(ERROR2_LIMIT + 1, ERROR2_LIMIT + 10)
-# process noise (MODEL.md, noise models): 1 when it is on; the relative level and the absolute sigma
+# process noise (docs/model.md, "Process noise"): 1 when it is on; the relative level and the absolute sigma
 # (-1: unset) of position, velocity and body rate
 PROCESS, REL_POS, REL_VEL, REL_RATE, ABS_POS, ABS_VEL, ABS_RATE = range(STEPS + 1, STEPS + 8)
-# the engines (MODEL.md, Campaign dispersions): each engine's delivered command (scaled, zero once it
+# the engines (docs/model.md, "Campaign dispersions"): each engine's delivered command (scaled, zero once it
 # has failed) and its thrust (the first-order lag's state; the command itself without a lag), the
 # lag's factors over a step (exp(-dt/tau) for the state, tau/dt (1 - exp(-dt/tau)) for the step's
 # mean; 0 without a lag), and the flown force direction and torque per newton, engine j at rows
@@ -43,8 +43,14 @@ ARM = DIRECTION + 24  # 24 rows
 # fuel depletion: the true mass now, the mass and principal inertia at the start, 1/(Isp g0) when the
 # mass falls (else 0)
 MASS_NOW, MASS_START, JX_START, JY_START, JZ_START, BURN = range(ARM + 24, ARM + 30)
-# the air (MODEL.md, Campaign dispersions): its velocity, wind plus gust (inertial, held over each
+# the air (docs/model.md, "Wind, gusts and drag"): its velocity, wind plus gust (inertial, held over each
 # attitude period), and 1/2 rho C_d A of the drag (0 in still air: the paper's vehicle)
 AIR_X, AIR_Y, AIR_Z, DRAG = range(BURN + 1, BURN + 5)
-ROWS = DRAG + 1
+# the descent (docs/model.md, "Descent and touchdown"): per axis the quintic's c0, c3, c4, c5 (axis i at
+# rows DESCENT + 4 i ...), the approach time T1, the terminal altitude h1, the touchdown speed and the leg
+# height (-inf on the other kinds: never touching down); then the state at touchdown
+DESCENT = DRAG + 1  # 12 rows
+APPROACH, TERMINAL, SINK, LEG = range(DESCENT + 12, DESCENT + 16)
+TD_X, TD_Y, TD_VX, TD_VY, TD_VZ, TD_COS_TILT, TD_P, TD_Q, TD_R = range(LEG + 1, LEG + 10)
+ROWS = TD_R + 1
 NOISE = 9  # process-noise normals per step: position, velocity, body rate

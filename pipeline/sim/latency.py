@@ -1,4 +1,4 @@
-"""Sensor latency (MODEL.md, Campaign dispersions, ``[noise]``): an update at step k reads the state
+"""Sensor latency (docs/model.md, "Sensor latency"; ``[noise]``): an update at step k reads the state
 of step k - d, d = sensor_latency_s in dynamics steps (the start state before t = 0).
 
 The kernel keeps a small ring of snapshots per lane: at every step s with (s + d) a multiple of

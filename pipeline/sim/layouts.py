@@ -120,11 +120,18 @@ def as_limits(row: np.ndarray) -> Limits:
                   row[EXHAUST_VELOCITY])
 
 
-# a row of Batch.trajectory_params
-TRAJECTORY_PARAMS = ("radius", "period", "altitude")
-RADIUS, PERIOD, ALTITUDE = range(len(TRAJECTORY_PARAMS))
+# a row of Batch.trajectory_params: the circle's (radius, period, altitude), then the descent's start
+# (x, y, altitude), approach time, terminal altitude, touchdown speed and leg height
+TRAJECTORY_PARAMS = ("radius", "period", "altitude", "start_x", "start_y", "start_z", "approach",
+                     "terminal_altitude", "touchdown_speed", "leg_height")
+RADIUS, PERIOD, ALTITUDE = range(3)
+START = TRAJECTORY_PARAMS.index("start_x")  # x, y, z
+APPROACH = TRAJECTORY_PARAMS.index("approach")
+TERMINAL_ALTITUDE = TRAJECTORY_PARAMS.index("terminal_altitude")
+TOUCHDOWN_SPEED = TRAJECTORY_PARAMS.index("touchdown_speed")
+LEG_HEIGHT = TRAJECTORY_PARAMS.index("leg_height")
 
-# the measurement vector (MODEL.md, Noise): four sensor groups of three measured elements
+# the measurement vector (docs/model.md, "Measurement noise"): four sensor groups of three measured elements
 SENSOR_GROUPS = ("position", "velocity", "angles", "rates")  # angles: ZXY Euler; rates: body
 GROUP_SIZE = 3
 MEASURED_POSITION, MEASURED_VELOCITY, MEASURED_ANGLES, MEASURED_RATES = (GROUP_SIZE * g for g in
@@ -140,7 +147,7 @@ NOISE_GROUPS = SENSOR_GROUPS + ("thrusters",)
 POSITION_NOISE, VELOCITY_NOISE, ANGLE_NOISE, RATE_NOISE, THRUST_NOISE = range(len(NOISE_GROUPS))
 N_SENSOR_GROUPS = len(SENSOR_GROUPS)
 
-# a row of Batch.process (MODEL.md, noise models): on (1/0), then the relative level and the
+# a row of Batch.process (docs/model.md, "Process noise"): on (1/0), then the relative level and the
 # absolute sigma (-1: unset) of the groups that process noise perturbs
 PROCESS_GROUPS = (POSITION_NOISE, VELOCITY_NOISE, RATE_NOISE)
 PROCESS_ON = 0
@@ -148,12 +155,12 @@ PROCESS_RELATIVE = 1
 PROCESS_ABSOLUTE = PROCESS_RELATIVE + len(PROCESS_GROUPS)
 PROCESS_SIZE = PROCESS_ABSOLUTE + len(PROCESS_GROUPS)
 
-# a row of Batch.estimator (MODEL.md, state estimator): on (1/0), the sigma of the unmodelled
+# a row of Batch.estimator (docs/model.md, "State estimator"): on (1/0), the sigma of the unmodelled
 # acceleration and angular acceleration
 ESTIMATOR_ON, Q_ACCEL, Q_ANGULAR = range(3)
 ESTIMATOR_SIZE = 3
 
-# a row of Batch.actuators (MODEL.md, Campaign dispersions): each engine's delivered / commanded
+# a row of Batch.actuators (docs/model.md, "Campaign dispersions"): each engine's delivered / commanded
 # thrust, the engine that fails (-1: none) and the dynamics step it fails at, the transport delay
 # in dynamics steps, the lag's time constant (s; 0: none) and fuel depletion on (1/0)
 THRUST_SCALE = 0  # 8 slots, engine by engine
@@ -167,7 +174,7 @@ ACTUATOR_SIZE = 13
 # a row of Batch.sensor_bias and Batch.initial: in the measurement's layout (MEASURED_POSITION ...),
 # the sensors' constant offsets and the start state's errors (angles ZXY in rad, body rates in rad/s)
 
-# a row of Batch.air (MODEL.md, Campaign dispersions): the constant wind (3, inertial), the gust's
+# a row of Batch.air (docs/model.md, "Wind, gusts and drag"): the constant wind (3, inertial), the gust's
 # sigma and its per-update factor exp(-h / tau), and 1/2 rho C_d A (0 in still air)
 WIND, GUST_SIGMA, GUST_A, DRAG_K = 0, 3, 4, 5
 AIR_SIZE = 6
@@ -178,7 +185,7 @@ class Batch(NamedTuple):
 
     controller: np.ndarray  # (L,) CONTROLLER_KINDS code
     trajectory: np.ndarray  # (L,) TRAJECTORY_KINDS code
-    trajectory_params: np.ndarray  # (L, 3) TRAJECTORY_PARAMS
+    trajectory_params: np.ndarray  # (L, 10) TRAJECTORY_PARAMS
     plant: np.ndarray  # (L, BODY_SIZE) Body of the true vehicle
     model: np.ndarray  # (L, BODY_SIZE) Body the controllers are designed with
     gains: np.ndarray  # (L, GAINS_SIZE) Gains
@@ -190,8 +197,8 @@ class Batch(NamedTuple):
     noise_absolute: np.ndarray  # (L, 5) absolute sigma of the NOISE_GROUPS, -1 where unset
     sensor_z: np.ndarray  # (L, updates, MEASUREMENT_SIZE) standard normals of the measurements
     thrust_z: np.ndarray  # (L, updates, 8) standard normals of the thrusters
-    process: np.ndarray  # (L, PROCESS_SIZE) process noise (MODEL.md, noise models)
-    estimator: np.ndarray  # (L, ESTIMATOR_SIZE) Kalman filter (MODEL.md, state estimator)
+    process: np.ndarray  # (L, PROCESS_SIZE) process noise (docs/model.md, "Process noise")
+    estimator: np.ndarray  # (L, ESTIMATOR_SIZE) Kalman filter (docs/model.md, "State estimator")
     pinv_out: np.ndarray  # (L, 8, 4) the allocation from the engine's failure on ("aware": seven columns)
     actuators: np.ndarray  # (L, ACTUATOR_SIZE) thrust scale, engine-out, delay, lag, fuel (Campaign dispersions)
     sensor_bias: np.ndarray  # (L, MEASUREMENT_SIZE) constant offsets of the measurement
@@ -210,6 +217,14 @@ FUEL_KG = KERNEL_OUTPUTS.index("fuel_kg")
 MAX_ERR_M = KERNEL_OUTPUTS.index("max_err_m")
 FINAL_ERR_M = KERNEL_OUTPUTS.index("final_err_m")
 OSC_TILT_DEG = KERNEL_OUTPUTS.index("osc_tilt_deg")
+TD_TIME_S = KERNEL_OUTPUTS.index("td_time_s")  # then td_vz_m_s ... td_miss_m, in TOUCHDOWN_METRICS order
+TD_VZ_M_S = KERNEL_OUTPUTS.index("td_vz_m_s")
+TD_VH_M_S = KERNEL_OUTPUTS.index("td_vh_m_s")
+TD_TILT_DEG = KERNEL_OUTPUTS.index("td_tilt_deg")
+TD_RATE_DEG_S = KERNEL_OUTPUTS.index("td_rate_deg_s")
+TD_X_M = KERNEL_OUTPUTS.index("td_x_m")
+TD_Y_M = KERNEL_OUTPUTS.index("td_y_m")
+TD_MISS_M = KERNEL_OUTPUTS.index("td_miss_m")
 STATUS_CODE = KERNEL_OUTPUTS.index("status_code")
 T_END_S = KERNEL_OUTPUTS.index("t_end_s")
 N_OUTPUTS = len(KERNEL_OUTPUTS)

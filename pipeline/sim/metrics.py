@@ -1,4 +1,4 @@
-"""A run's metrics (MODEL.md, Outputs of one run): their running sums over the dynamics steps,
+"""A run's metrics (docs/model.md, "Outputs of one run"): their running sums over the dynamics steps,
 and the outputs of a lane (``pipeline.vocabulary.KERNEL_OUTPUTS``, slots in ``layouts``) at the end.
 
 The running sums live in the batch table (rows ``SQ_X ... STEPS`` of ``pipeline/sim/lanes.py``)
@@ -14,10 +14,11 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim import lanes as ln
-from pipeline.sim.codes import NOT_FINITE, OSCILLATION_MIN_FLOWN_S, OSCILLATION_WINDOW_S
+from pipeline.sim.codes import NOT_FINITE, OSCILLATION_MIN_FLOWN_S, OSCILLATION_WINDOW_S, TOUCHED
 from pipeline.sim.lanes import W
 from pipeline.sim.layouts import (FINAL_ERR_M, FUEL_KG, MAX_ERR_M, MAX_TILT_DEG, MSE_X, MSE_Y, MSE_Z,
-                                  N_OUTPUTS, OSC_TILT_DEG, SAT_FRAC, STATUS_CODE, T_END_S)
+                                  N_OUTPUTS, OSC_TILT_DEG, SAT_FRAC, STATUS_CODE, T_END_S, TD_MISS_M,
+                                  TD_RATE_DEG_S, TD_TILT_DEG, TD_TIME_S, TD_VH_M_S, TD_VZ_M_S, TD_X_M, TD_Y_M)
 
 
 @njit(inline="always", error_model="numpy")
@@ -38,6 +39,19 @@ def accumulate(A: np.ndarray, l: int, flying: bool, counted: bool, ex: float, ey
     A[ln.MAX_ERROR2 * W + l] = (e2 if e2 > largest else largest) if counted else largest
     A[ln.MIN_COS_TILT * W + l] = (cos_tilt if cos_tilt < smallest else smallest) if counted else smallest
     A[ln.LAST_ERROR2 * W + l] = e2 if counted else A[ln.LAST_ERROR2 * W + l]
+
+
+@njit(inline="always", error_model="numpy")
+def touchdown(A: np.ndarray, l: int, flying: bool, code: float, new: tuple, cos_tilt: float) -> float:
+    """Lane l's status code after a step of a descent: ``TOUCHED`` when it flew into it, did not
+    diverge and its centre of mass is at most its leg height above the ground (docs/model.md,
+    "Descent and touchdown"), the state then kept for the touchdown metrics; else ``code``."""
+    landing = flying and code == 0.0 and new[ln.Z] <= A[ln.LEG * W + l]
+    for row, value in ((ln.TD_X, new[ln.X]), (ln.TD_Y, new[ln.Y]), (ln.TD_VX, new[ln.VX]), (ln.TD_VY, new[ln.VY]),
+                       (ln.TD_VZ, new[ln.VZ]), (ln.TD_COS_TILT, cos_tilt), (ln.TD_P, new[ln.P]),
+                       (ln.TD_Q, new[ln.Q]), (ln.TD_R, new[ln.R])):
+        A[row * W + l] = value if landing else A[row * W + l]
+    return float(TOUCHED) if landing else code
 
 
 @njit(cache=True)
@@ -73,4 +87,23 @@ def lane_metrics(A: np.ndarray, l: int, dt: float, n_updates: int, n_saturated: 
     out[OSC_TILT_DEG] = osc
     out[STATUS_CODE] = status
     out[T_END_S] = steps * dt
+    touchdown_metrics(A, l, status == TOUCHED, steps * dt, out)
     return out
+
+
+@njit(cache=True)
+def touchdown_metrics(A: np.ndarray, l: int, touched: bool, t: float, out: np.ndarray) -> None:
+    """The touchdown metrics of lane l into ``out``: its time and state at touchdown, NaN (empty)
+    for a run that did not touch down (another kind, a divergence, no touchdown)."""
+    if not touched:
+        out[TD_TIME_S:TD_MISS_M + 1] = math.nan
+        return
+    x, y, vx, vy = A[ln.TD_X * W + l], A[ln.TD_Y * W + l], A[ln.TD_VX * W + l], A[ln.TD_VY * W + l]
+    p, q, r = A[ln.TD_P * W + l], A[ln.TD_Q * W + l], A[ln.TD_R * W + l]
+    out[TD_TIME_S] = t
+    out[TD_VZ_M_S] = -A[ln.TD_VZ * W + l]
+    out[TD_VH_M_S] = math.sqrt(vx * vx + vy * vy)
+    out[TD_TILT_DEG] = math.degrees(math.acos(min(1.0, max(-1.0, A[ln.TD_COS_TILT * W + l]))))
+    out[TD_RATE_DEG_S] = math.degrees(math.sqrt(p * p + q * q + r * r))
+    out[TD_X_M], out[TD_Y_M] = x, y
+    out[TD_MISS_M] = math.sqrt(x * x + y * y)

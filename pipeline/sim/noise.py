@@ -1,4 +1,4 @@
-"""The sigma of one noise group (MODEL.md, Noise): what the sensors and the thrusters share.
+"""The sigma of one noise group (docs/model.md, "Noise"): what the sensors and the thrusters share.
 
 A group's sigma is its absolute value when the spec gives one, else the rms of
 the group's signal at that instant times its relative level 10^(-SNR/20).

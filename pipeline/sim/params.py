@@ -1,6 +1,7 @@
-"""One fully resolved set of run parameters, with the defaults and the validity rules of MODEL.md.
+"""One fully resolved set of run parameters, with the defaults and the validity rules of the model
+(docs/model.md).
 
-The field names are the parameter names of a study spec (STUDIES.md); each
+The field names are the parameter names of a study spec (docs/spec.md, "The parameter tables"); each
 field's metadata names the spec table it belongs to, so the spec reader takes
 its schema from here and every rule lives in one place.
 """
@@ -28,12 +29,12 @@ ELEMENTS: dict[str, tuple[str, ...]] = {
     "angle_bias_rad": ATTITUDE_AXES, "rate_bias_rad_s": ATTITUDE_AXES,
     "position_error_m": POSITION_AXES, "velocity_error_m_s": POSITION_AXES,
     "attitude_error_deg": ATTITUDE_AXES, "rate_error_deg_s": ATTITUDE_AXES,
-    "wind_m_s": POSITION_AXES,
+    "wind_m_s": POSITION_AXES, "start_m": POSITION_AXES,
 }
 """Every parameter given as a vector of numbers: the names of its elements, in order (a stored
 column per element: ``{name}_{element}``). misalignment_deg is 8 rows of 2 angles, read row by row."""
 CAMPAIGN_VECTORS = tuple(n for n in ELEMENTS if n not in VECTOR_FIELDS)
-"""The campaign's vectors (MODEL.md, Campaign dispersions): a scalar dispersion draws each element."""
+"""The campaign's vectors (docs/model.md, "Campaign dispersions"): a scalar dispersion draws each element."""
 
 
 def _p(table: str, default: Any, doc: str) -> Any:
@@ -83,10 +84,17 @@ class RunParams:
     actuator_delay_s: float = _p("plant", 0.0, "transport delay, attitude update to engines (s)")
     fuel_depletion: bool = _p("plant", False, "the true mass falls with the fuel burnt")
     # [trajectory]
-    trajectory: str = _p("trajectory", "circle", "circle or hover")
+    trajectory: str = _p("trajectory", "circle", "circle, hover or descent")
     radius_m: float = _p("trajectory", 10.0, "circle radius (m)")
     period_s: float = _p("trajectory", 30.0, "circle period (s)")
     altitude_m: float = _p("trajectory", 20.0, "altitude (m)")
+    start_m: tuple[float, float, float] = _p("trajectory", (20.0, 0.0, 30.0),
+                                             "descent: start x, y and altitude, at rest and level (m)")
+    approach_s: float = _p("trajectory", 40.0, "descent: time T1 of the quintic approach (s)")
+    terminal_altitude_m: float = _p("trajectory", 6.0, "descent: altitude h1 at the end of the approach (m)")
+    touchdown_speed_m_s: float = _p("trajectory", 0.75, "descent: rate v_td of the final descent (m/s)")
+    leg_height_m: float = _p("trajectory", 1.2, "descent: centre of mass above the ground at touchdown (m)")
+    landing_radius_m: float = _p("trajectory", 2.0, "descent: radius about the target for P(within) (m)")
     # [controller]
     controller: str = _p("controller", "weighted_geometric", "linear, geometric or weighted_geometric")
     weight: float = _p("controller", 7.0, "weighted geometric: weight w of the measured angles")
@@ -225,6 +233,27 @@ def _finite(x: Any) -> bool:
     return isinstance(x, (int, float)) and not math.isnan(x) and not math.isinf(x)
 
 
+def nominal_touchdown_s(p: RunParams) -> float:
+    """When the reference reaches the leg height: T1 + (h1 - leg_height_m) / v_td (docs/model.md)."""
+    return p.approach_s + (p.terminal_altitude_m - p.leg_height_m) / p.touchdown_speed_m_s
+
+
+def descent_problems(p: RunParams) -> list[tuple[str, str]]:
+    """What makes a descent of valid numbers unable to land: legs taller than the start, a final
+    descent that starts below the legs, a flight that ends before the reference reaches the ground."""
+    start_z = p.start_m[2]
+    if p.leg_height_m >= start_z:
+        return [("leg_height_m", f"must be below the start altitude start_m z = {start_z:g}, got {p.leg_height_m:g}")]
+    if p.terminal_altitude_m < p.leg_height_m:
+        return [("terminal_altitude_m", f"must be at least leg_height_m = {p.leg_height_m:g} (the final descent "
+                                        f"starts above the ground), got {p.terminal_altitude_m:g}")]
+    reach = nominal_touchdown_s(p)
+    if p.duration_s < reach * (1.0 - 1e-12):
+        return [("duration_s", f"is {p.duration_s:g} s, shorter than the nominal touchdown at {reach:g} s "
+                               "(approach_s + (terminal_altitude_m - leg_height_m) / touchdown_speed_m_s)")]
+    return []
+
+
 def validate(p: RunParams) -> list[tuple[str, str]]:
     """Every (parameter, problem) that makes ``p`` unusable; empty when it is valid."""
     problems: list[tuple[str, str]] = []
@@ -235,7 +264,8 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
 
     positive = ("duration_s", "mass_kg", "thrust_max_n", "gravity_m_s2", "isp_s", "engine_radius_m",
                 "mass_scale", "period_s", "radius_m", "tilt_limit_deg", "error_limit_m", "i_limit_m_s2",
-                "kalman_accel_m_s2", "kalman_ang_accel_rad_s2")
+                "kalman_accel_m_s2", "kalman_ang_accel_rad_s2", "approach_s", "touchdown_speed_m_s",
+                "leg_height_m", "landing_radius_m")
     for name in positive:
         value = getattr(p, name)
         need(_finite(value) and value > 0, name, f"must be a finite number > 0, got {value!r}")
@@ -292,6 +322,10 @@ def validate(p: RunParams) -> list[tuple[str, str]]:
         need(p.thrust_min_n < p.thrust_max_n, "thrust_min_n",
              f"must be below thrust_max_n = {p.thrust_max_n}, got {p.thrust_min_n}")
     need(_finite(p.altitude_m) and p.altitude_m > 0, "altitude_m", "must be > 0 (the ground is z = 0)")
+    need(_finite(p.terminal_altitude_m), "terminal_altitude_m",
+         f"must be a finite number, got {p.terminal_altitude_m!r}")
+    if p.trajectory == "descent" and not problems:
+        problems += descent_problems(p)
     need(p.tilt_limit_deg < 180 if _finite(p.tilt_limit_deg) else True, "tilt_limit_deg", "must be < 180")
     for name in ("weight", "kp_xy", "kd_xy", "kp_z", "kd_z", "kp_att", "kd_att", "kp_yaw", "kd_yaw", "ki_xy", "ki_z"):
         value = getattr(p, name)

@@ -1,4 +1,4 @@
-"""Process noise (MODEL.md, noise models, ``model = "process"``): the flown state perturbed after
+"""Process noise (docs/model.md, "Process noise"; ``model = "process"``): the flown state perturbed after
 every dynamics step.
 
 After each RK4 step (and the quaternion's renormalisation) position, velocity and body rate each

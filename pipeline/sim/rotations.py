@@ -1,4 +1,4 @@
-"""Attitude conventions of MODEL.md: ZXY Euler angles, rotation matrices, quaternions.
+"""Attitude conventions (docs/model.md, "Frames and attitude"): ZXY Euler angles, rotation matrices, quaternions.
 
 R maps body to inertial, R = Rz(psi) Rx(phi) Ry(theta); quaternions are
 scalar first. Every function is compiled with numba so that the simulator

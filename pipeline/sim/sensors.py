@@ -1,4 +1,4 @@
-"""The sensors (MODEL.md, Noise): the measurement of the state and its noise, and the variances
+"""The sensors (docs/model.md, "Measurement noise"): the measurement of the state and its noise, and the variances
 the state estimator gives that noise.
 
 A measurement (``layouts.MEASUREMENT_SIZE``) is position, velocity, ZXY Euler angles and body

@@ -1,4 +1,4 @@
-"""The thrusters (MODEL.md, Noise and Rigid-body dynamics): the thrusts the engines realise of
+"""The thrusters (docs/model.md, "Thruster noise" and "Rigid-body dynamics"): the thrusts the engines realise of
 their commands, and the body-frame force and torque that the engines' thrusts hold on the vehicle
 (``actuators`` sets the thrusts: scale, failure, delay and lag).
 

@@ -1,4 +1,4 @@
-"""The decimated time series of a run (MODEL.md, Outputs): one row (``codes.TRACE_COLUMNS``,
+"""The decimated time series of a run (docs/model.md, "Time series"): one row (``codes.TRACE_COLUMNS``,
 slots in ``layouts``) of the state, its desired position and angles, and the thrusts."""
 
 from __future__ import annotations

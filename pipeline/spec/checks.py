@@ -16,7 +16,12 @@ from pipeline.sim.params import CAMPAIGN_VECTORS, ParamError, RunParams
 from pipeline.spec.box import support_box
 from pipeline.spec.dispersions import EDGE, Dispersion, as_parameters
 from pipeline.spec.parameters import PARAMS, case_params, claims, spec_key, table_key
-from pipeline.spec.study import MEASURED_FROM_S, Spec
+from pipeline.spec.study import MEASURED_FROM_S, Spec, trajectory_kinds
+from pipeline.vocabulary import TOUCHDOWN_METRICS
+
+DESCENT_KEYS = ("start_m", "approach_s", "terminal_altitude_m", "touchdown_speed_m_s", "leg_height_m", "duration_s")
+"""The parameters of a descent's landing rules (params.descent_problems): linear in each, or the nominal
+touchdown monotone in each, so the corners of their support box decide."""
 
 
 def check_support(path: Path, key: str, d: Dispersion) -> None:
@@ -28,6 +33,36 @@ def check_support(path: Path, key: str, d: Dispersion) -> None:
         except ParamError as err:
             raise SpecError(path, key, f"can draw {end:.4g}, where {err.message}; narrow it or use "
                                        "truncnorm with low/high") from None
+
+
+def corner_problem(params: dict[str, Any], dispersions: tuple[Dispersion, ...]) -> str:
+    """The first problem of a corner of the dispersions' support box on a case's parameters, or ''."""
+    for corner in itertools.product(*support_box(dispersions)):
+        drawn = as_parameters(np.array(corner), dispersions)
+        try:
+            RunParams(**{**params, **drawn})
+        except ParamError as err:
+            reach = ", ".join(f"{k} = {v!r}" for k, v in drawn.items())
+            return f"can draw {reach}, where {err}"
+    return ""
+
+
+def check_descent_support(path: Path, spec: Spec) -> None:
+    """A descent case must land at every reach of its dispersed descent keys: each alone, then all together
+    (descent_problems is of a run's own parameters; plain Monte Carlo would redraw such draws silently)."""
+    drawn = tuple(d for d in spec.dispersions if d.name in DESCENT_KEYS)
+    for case in spec.case_values():
+        params = case_params(spec.fixed, case)
+        if not drawn or RunParams(**params).trajectory != "descent":
+            continue
+        groups = [(d,) for d in drawn] + ([drawn] if len(drawn) > 1 else [])
+        for group in groups:
+            problem = corner_problem(params, group)
+            if problem:
+                where = f" in case {case}" if case else ""
+                raise SpecError(path, ", ".join(f"dispersions.{d.name}" for d in group),
+                                f"{problem}{where}; a descent must touch down by duration_s from every draw: "
+                                "narrow it or use truncnorm with low/high")
 
 
 def check_one_place(path: Path, fixed: dict[str, Any], sweep: dict[str, list[Any]],
@@ -81,7 +116,8 @@ def flight_durations(spec: Spec) -> list[float]:
 
 def check_measured(path: Path, spec: Spec) -> None:
     """A design's metric must be measured on every run it reads: osc_tilt_deg is empty for a run
-    that flies less than 40 s (MODEL.md, "Oscillation"), which a search or an estimate cannot use."""
+    that flies less than 40 s (docs/model.md, "Oscillation"), a touchdown metric for a run that is no
+    descent, which a search or an estimate cannot use."""
     used = []
     if spec.worst_case:
         used.append((f"worst_case.{'maximize' if spec.worst_case.maximize else 'minimize'}", spec.worst_case.metric))
@@ -90,7 +126,12 @@ def check_measured(path: Path, spec: Spec) -> None:
     if spec.stopping:
         used += [(f"stopping.mean_halfwidth.{m}", m) for m, _ in spec.stopping.mean_halfwidth]
     shortest = min(flight_durations(spec))
+    others = trajectory_kinds(spec.fixed, spec.sweep) - {"descent"}
     for key, metric in used:
+        if metric in TOUCHDOWN_METRICS and others:
+            raise SpecError(path, key, f"{metric} is empty for a run that is no descent, and some case here flies "
+                                       f"{', '.join(sorted(others))} ([trajectory] kind): make every case a "
+                                       "descent, or use another metric")
         if shortest < MEASURED_FROM_S.get(metric, 0.0):
             raise SpecError(path, key, f"{metric} is empty for a run that flies less than "
                                        f"{MEASURED_FROM_S[metric]:g} s, and some run here flies {shortest:g} s "

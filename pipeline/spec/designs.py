@@ -1,4 +1,4 @@
-"""The tables that choose how a case's runs are drawn (STUDIES.md, "Beyond crude Monte Carlo"),
+"""The tables that choose how a case's runs are drawn (docs/spec.md, "Beyond crude Monte Carlo"),
 read and checked: ``[study] sampler`` (random, lhs, sobol), ``[[correlation]]`` (a Gaussian
 copula between dispersed parameters), and at most one design table that decides how many runs
 each case gets: ``[stopping]`` (sequential), ``[sensitivity]`` (a Saltelli design),

@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import asdict
 from typing import Any
 
-from pipeline.spec.keys import CLAIM_KEYS
+from pipeline.spec.keys import CLAIM_KEYS, DEFAULTS_KEY
 from pipeline.spec.parameters import PARAMS, claims, spec_key_of
-from pipeline.spec.study import Spec
+from pipeline.spec.study import Spec, default_requirements, trajectory_kinds
 
 
 def resolved_document(spec: Spec) -> dict[str, Any]:
@@ -47,7 +47,9 @@ def resolved_document(spec: Spec) -> dict[str, Any]:
     if spec.worst_case:
         w = spec.worst_case
         doc["worst_case"] = {"maximize" if w.maximize else "minimize": w.metric, "budget": w.budget}
-    doc["requirements"] = dict(spec.requirements)
+    defaults = default_requirements(trajectory_kinds(spec.fixed, spec.sweep))
+    dropped = not set(defaults) <= set(spec.requirements)  # a default left out: defaults = false
+    doc["requirements"] = {**({DEFAULTS_KEY: False} if dropped else {}), **spec.requirements}
     doc["verify"] = asdict(spec.verify)
     doc["traces"] = {"hz": spec.trace_hz, "replicates": spec.trace_replicates}
     return doc

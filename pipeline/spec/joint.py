@@ -1,6 +1,6 @@
 """The dispersions' joint distribution, defined once: the columns of a draw, each column's
 marginal (its dispersion's inverse CDF), and the Gaussian copula of the ``[[correlation]]``
-entries (STUDIES.md, "Beyond crude Monte Carlo").
+entries (docs/spec.md, "Beyond crude Monte Carlo").
 
 Two forms are given of the same definition, because the designs use it two ways:
 

@@ -1,5 +1,5 @@
 """How a key of a spec file is read: the TOML document, the names of its tables and keys, and
-the checks of a key's value whose errors name the key (STUDIES.md).
+the checks of a key's value whose errors name the key (docs/spec.md, "A study spec (TOML)").
 
 Nothing here computes with a value: it is read, its type and range checked, and returned.
 """
@@ -20,6 +20,7 @@ SAMPLERS = ("random", "lhs", "sobol")
 DESIGN_TABLES = ("stopping", "sensitivity", "rare_event", "worst_case")
 STOPPING_KEYS = ("batch", "max_replicates", "p_fail_halfwidth", "mean_halfwidth", "claim")
 CLAIM_KEYS = ("reliability", "confidence")
+DEFAULTS_KEY = "defaults"  # [requirements] defaults = false: only the requirements the spec gives
 SENSITIVITY_KEYS = ("method", "n")
 SENSITIVITY_METHODS = ("sobol",)
 SUBSET_KEYS = ("samples_per_level", "p0", "max_levels", "replications")

@@ -4,7 +4,7 @@ The orchestration only: the file's tables are read by ``keys`` (the document, it
 their types), ``parameters`` (parameter tables, [sweep], [dispersions]), ``tables`` ([study],
 [traces], [requirements], [verify]) and ``designs`` (the sampler, [[correlation]], the design
 tables); what they make together is checked by ``checks``, in this order, so that a spec with
-several faults is refused for the same one every time (STUDIES.md).
+several faults is refused for the same one every time (docs/spec.md, "A study spec (TOML)").
 """
 
 from __future__ import annotations
@@ -12,15 +12,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from pipeline.errors import SpecError
-from pipeline.spec.checks import (check_box, check_cases, check_independent_inputs, check_measured, check_one_place,
-                                  check_support)
+from pipeline.spec.checks import (check_box, check_cases, check_descent_support, check_independent_inputs,
+                                  check_measured, check_one_place, check_support)
 from pipeline.spec.designs import (check_one_design, parse_correlations, parse_rare_event, parse_sampler,
                                    parse_sensitivity, parse_stopping, parse_worst_case)
 from pipeline.spec.joint import columns
 from pipeline.spec.keys import DESIGN_TABLES, PROVENANCE, read_toml, suggest
 from pipeline.spec.parameters import (PARAM_TABLES, case_params, parse_dispersion, parse_parameter_tables,
                                       parse_sweep, resolve_snr)
-from pipeline.spec.study import SPEC_METRICS, Spec
+from pipeline.spec.study import SPEC_METRICS, Spec, trajectory_kinds
 from pipeline.spec.tables import parse_requirements, parse_study, parse_traces, parse_verify
 
 TOP_TABLES = ["study", "sweep", "dispersions", "requirements", "traces", "correlation", *DESIGN_TABLES,
@@ -62,11 +62,13 @@ def load_spec(path: str | Path) -> Spec:
     elif worst:
         replicates = worst.budget
     spec = Spec(path, name, description, seed, replicates, fixed, sweep, parsed,
-                parse_requirements(path, doc), trace_hz, trace_reps, parse_sampler(path, doc["study"]),
+                parse_requirements(path, doc, trajectory_kinds(fixed, sweep)), trace_hz, trace_reps,
+                parse_sampler(path, doc["study"]),
                 parse_correlations(path, doc, parsed), stopping, sensitivity, rare, worst,
                 parse_verify(path, doc, stopping))
     check_independent_inputs(path, spec)
     check_cases(path, spec)
+    check_descent_support(path, spec)
     check_measured(path, spec)
     for table in ("sensitivity", "rare_event"):  # a worst-case search just skips impossible vehicles
         if getattr(spec, table):

@@ -2,7 +2,7 @@
 and the [dispersions] entries, and how a case's values are put together.
 
 Parameter names, defaults and validity rules come from ``RunParams``; this module only knows
-where the file writes them (STUDIES.md).
+where the file writes them (docs/spec.md, "The parameter tables").
 """
 
 from __future__ import annotations

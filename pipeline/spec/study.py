@@ -21,6 +21,19 @@ SPEC_METRICS = [*METRICS, "t_end_s"]
 """What a requirement, a [stopping] target or a design may name: every metric and the flight's end."""
 MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
 DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, "osc_tilt_deg_max": 3.0, **MARGIN_REQUIREMENTS}
+DESCENT_REQUIREMENTS = {"td_vz_m_s_max": 1.5, "td_vh_m_s_max": 0.5, "td_tilt_deg_max": 5.0, "td_rate_deg_s_max": 10.0,
+                        "td_miss_m_max": 2.0}  # a legged lander's gear limits (docs/model.md, "Descent and touchdown")
+
+
+def default_requirements(kinds: set[str]) -> dict[str, float]:
+    """The default requirements of a study whose cases fly these trajectory kinds: a descent's add
+    its touchdown limits (judged only on the runs that have the metric)."""
+    return {**DEFAULT_REQUIREMENTS, **(DESCENT_REQUIREMENTS if "descent" in kinds else {})}
+
+
+def trajectory_kinds(fixed: dict[str, Any], sweep: dict[str, list[Any]]) -> set[str]:
+    """The trajectory kinds a study's cases fly (swept, fixed, or the default circle)."""
+    return set(sweep.get("trajectory", [fixed.get("trajectory", "circle")]))
 MEASURED_FROM_S = {"osc_tilt_deg": OSCILLATION_MIN_FLOWN_S}  # empty (NaN) for a run that flew less
 
 
@@ -102,10 +115,12 @@ class WorstCase:
 
 @dataclass(frozen=True)
 class Verify:
-    """[verify]: the reliability `pipeline verify` checks and the confidence of its statements."""
+    """[verify]: the reliability `pipeline verify` checks, the confidence of its statements, and
+    whether `--strict` may pass a verdict on an approximate bound (a [rare_event] interval)."""
 
     reliability: float = 0.99
     confidence: float = 0.95
+    accept_approximate: bool = False
 
 
 @dataclass(frozen=True)

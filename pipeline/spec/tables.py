@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import SpecError
-from pipeline.spec.keys import CLAIM_KEYS, STUDY_KEYS, TRACE_KEYS, fraction, suggest, table_of
-from pipeline.spec.study import DEFAULT_REQUIREMENTS, MARGIN_REQUIREMENTS, SPEC_METRICS, Stopping, Verify
+from pipeline.spec.keys import CLAIM_KEYS, DEFAULTS_KEY, STUDY_KEYS, TRACE_KEYS, fraction, suggest, table_of
+from pipeline.spec.study import MARGIN_REQUIREMENTS, SPEC_METRICS, Stopping, Verify, default_requirements
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -53,14 +53,19 @@ def parse_traces(path: Path, doc: dict[str, Any]) -> tuple[int, int]:
     return hz, reps
 
 
-def parse_requirements(path: Path, doc: dict[str, Any]) -> dict[str, float]:
-    """[requirements]: <metric>_max / <metric>_min bounds and the margin requirements."""
+def parse_requirements(path: Path, doc: dict[str, Any], kinds: set[str]) -> dict[str, float]:
+    """[requirements]: <metric>_max / <metric>_min bounds and the margin requirements, over the
+    defaults of the trajectory ``kinds`` the cases fly unless ``defaults = false`` (then only those
+    given: a run fails only when it does not end ok or breaks one of them)."""
     allowed = [f"{m}_{s}" for m in SPEC_METRICS for s in ("max", "min")] + list(MARGIN_REQUIREMENTS)
-    given = doc.get("requirements", {})
-    out = dict(DEFAULT_REQUIREMENTS)
+    given = dict(doc.get("requirements", {}))
+    defaults = given.pop(DEFAULTS_KEY, True)
+    if not isinstance(defaults, bool):
+        raise SpecError(path, f"requirements.{DEFAULTS_KEY}", f"must be true or false, got {defaults!r}")
+    out = default_requirements(kinds) if defaults else {}
     for k, v in given.items():
         if k not in allowed:
-            raise SpecError(path, f"requirements.{k}", "unknown requirement" + suggest(k, allowed))
+            raise SpecError(path, f"requirements.{k}", "unknown requirement" + suggest(k, [*allowed, DEFAULTS_KEY]))
         if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
             raise SpecError(path, f"requirements.{k}", f"must be a number, got {v!r}")
         out[k] = float(v)
@@ -68,12 +73,18 @@ def parse_requirements(path: Path, doc: dict[str, Any]) -> dict[str, float]:
 
 
 def parse_verify(path: Path, doc: dict[str, Any], stopping: Stopping | None) -> Verify:
-    """[verify]: reliability and confidence, each in (0, 1). A [stopping] claim is judged by its
-    design at its own reliability and confidence: they are the default, and [verify] may not differ."""
+    """[verify]: reliability and confidence, each in (0, 1), and accept_approximate (true or false:
+    may `verify --strict` pass a verdict on an approximate bound). A [stopping] claim is judged by
+    its design at its own reliability and confidence: they are the default, and [verify] may not differ."""
     table = table_of(path, doc, "verify", tuple(f.name for f in fields(Verify))) or {}
     claim = dict(zip(CLAIM_KEYS, stopping.claim)) if stopping and stopping.claim else {}
     values = {**asdict(Verify()), **claim}
     for key, value in table.items():
+        if key == "accept_approximate":
+            if not isinstance(value, bool):
+                raise SpecError(path, "verify.accept_approximate", f"must be true or false, got {value!r}")
+            values[key] = value
+            continue
         values[key] = fraction(path, f"verify.{key}", value)
         if key in claim and values[key] != claim[key]:
             raise SpecError(path, f"verify.{key}", f"is {value!r}, but the [stopping] claim, which its design "

@@ -1,4 +1,4 @@
-"""The columns of the run table (STUDIES.md) as one fixed Arrow schema.
+"""The columns of the run table (docs/spec.md, "The result store") as one fixed Arrow schema.
 
 Every run parameter is a column (a vector one per element, ``{name}_{element}`` of
 ``params.ELEMENTS``: inertia as _xx/_yy/_zz, per engine _0 ... _7; the engine matrices

@@ -1,4 +1,4 @@
-"""The result store of one study (STUDIES.md): study.toml, runs/, quarantine/, traces/, analysis/.
+"""The result store of one study (docs/spec.md, "The result store"): study.toml, runs/, quarantine/, traces/, analysis/.
 
 Chunks are written to a hidden temporary name and renamed into place, so a
 crash at any instant leaves only whole files (a temporary's name ends in .tmp,
@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
-PROVENANCE_LIBRARIES = ("numpy", "numba", "scipy", "openturns", "SALib", "lander-mc")
+PROVENANCE_LIBRARIES = ("numpy", "scipy", "numba", "pandas", "pyarrow", "control", "openturns", "SALib", "lander-mc")
 LEGACY_CORRUPT = "_corrupt."  # how versions before quarantine/ hid a corrupt chunk inside runs/
 
 
@@ -111,8 +111,9 @@ class Store:
 
     def freeze(self, document: dict) -> None:
         """Write study.toml (atomically) with the provenance of this code: the version that makes
-        the rows, and the libraries that fly them or choose them (OpenTURNS picks the points of the
-        rare-event designs, SALib those of [sensitivity], scipy those of the samplers and searches)."""
+        the rows, and the numerical libraries that fly, choose, store or judge them (OpenTURNS picks
+        the points of the rare-event designs, SALib those of [sensitivity], scipy those of the
+        samplers and searches, pandas and pyarrow write the rows, control the margins)."""
         provenance = {"code_version": CODE_VERSION, **{lib: installed(lib) for lib in PROVENANCE_LIBRARIES}}
         self.root.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(self.spec_path, tomli_w.dumps({**document, "provenance": provenance}).encode())

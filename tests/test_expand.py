@@ -94,10 +94,11 @@ def test_uniform_and_normal_draws_are_scipy_stats_ppf_bit_for_bit(u, centre, wid
 @settings(max_examples=examples(50), deadline=None)
 @given(u=UNIFORMS, low=st.floats(0.4, 1.1), span=st.floats(0.02, 0.8))
 def test_truncated_normal_draws_invert_the_truncated_normal_cdf(u, low, span):
-    """The code takes scipy.stats.truncnorm; this checks it against the distribution's own definition,
-    written here: F(x) = (Phi(x') - Phi(a)) / (Phi(b) - Phi(a)), x' = (x - mean) / std, with the
-    standardised bounds a, b; its inverse mean + std Phi^-1(Phi(a) + u (Phi(b) - Phi(a))) is exact
-    to 1e-9 over these bounds (a >= -3: no tail where Phi loses digits)."""
+    """The code takes OpenTURNS's TruncatedNormal; this checks it against the distribution's own
+    definition, written here: F(x) = (Phi(x') - Phi(a)) / (Phi(b) - Phi(a)), x' = (x - mean) / std,
+    with the standardised bounds a, b; its inverse mean + std Phi^-1(Phi(a) + u (Phi(b) - Phi(a)))
+    is exact to 1e-9 over these bounds (a >= -3: no tail where Phi loses digits), and against
+    scipy.stats.truncnorm, another library's ppf, to 1e-12 relative."""
     high = low + span
     d = Dispersion("mass_scale", "truncnorm", (("mean", 1.0), ("std", 0.2), ("low", low), ("high", high)))
     a, b = (low - 1.0) / 0.2, (high - 1.0) / 0.2
@@ -105,6 +106,7 @@ def test_truncated_normal_draws_invert_the_truncated_normal_cdf(u, low, span):
     x = d.ppf(u)
     np.testing.assert_allclose((special.ndtr((x - 1.0) / 0.2) - Pa) / (Pb - Pa), u, rtol=0, atol=1e-9)
     np.testing.assert_allclose(x, 1.0 + 0.2 * special.ndtri(Pa + u * (Pb - Pa)), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(x, stats.truncnorm(a, b, loc=1.0, scale=0.2).ppf(u), rtol=1e-12, atol=0)
     assert np.all((low <= x) & (x <= high))
 
 

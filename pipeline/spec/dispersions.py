@@ -5,8 +5,12 @@ uniforms come from (each parameter's own stream of the replicate's seed, or a
 design) is ``pipeline/expand/draws.py``'s business. The uniform and normal
 inverse CDFs are scipy.stats's own formulas (an affine map, and
 ``scipy.special.ndtri``), bit for bit (tests/test_expand.py); a truncated
-normal takes ``scipy.stats.truncnorm``, imported only then: scipy.stats
-takes half a second to load, a third of a short study's start-up.
+normal takes OpenTURNS's ``TruncatedNormal`` quantile, imported only then.
+Not ``scipy.stats.truncnorm``: its ppf goes through numpy's log and exp,
+whose last bit depends on the CPU (numpy picks AVX-512 code where the CPU has
+it), and a drawn value's last bit is in its run id: the same spec gave other
+run ids on another machine. OpenTURNS computes in its own C++, the same on
+every x86-64 CPU (tests/test_dispersion_machines.py).
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from scipy import special
 from pipeline.sim.params import ELEMENTS, from_elements
 
 if TYPE_CHECKING:
-    from scipy import stats
+    import openturns
 
 EDGE = 1e-12
 """A draw's uniforms are kept in [EDGE, 1 - EDGE]: its values stay within those quantiles, where
@@ -47,23 +51,24 @@ class Dispersion:
 
     def ppf(self, u: np.ndarray | list[float]) -> np.ndarray:
         """The inverse CDF at ``u``, as scipy.stats computes it (``q * scale + loc``); a truncated
-        normal through its own ppf: true truncation, no redraw."""
+        normal through OpenTURNS's quantile: true truncation, no redraw."""
         a, u = dict(self.args), np.asarray(u, dtype=float)
         if self.dist == "uniform":
             return u * (a["high"] - a["low"]) + a["low"]
         if self.dist == "normal":
             return special.ndtri(u) * a["std"] + a["mean"]
-        return self.truncated.ppf(u)
+        import openturns as ot
+
+        q = self.truncated.computeQuantile(ot.Point(u.ravel()))
+        return np.array(q, dtype=float).reshape(u.shape)
 
     @cached_property
-    def truncated(self) -> stats.rv_continuous:
-        """The frozen ``scipy.stats.truncnorm`` of a truncated normal (made once: freezing costs
-        more than a draw)."""
-        from scipy import stats
+    def truncated(self) -> openturns.TruncatedNormal:
+        """The ``openturns.TruncatedNormal`` of a truncated normal (made once, as the quantile is asked often)."""
+        import openturns as ot
 
         a = dict(self.args)
-        lo, hi = (a["low"] - a["mean"]) / a["std"], (a["high"] - a["mean"]) / a["std"]
-        return stats.truncnorm(lo, hi, loc=a["mean"], scale=a["std"])
+        return ot.TruncatedNormal(a["mean"], a["std"], a["low"], a["high"])
 
     def stream(self, run_seed: int) -> np.random.Generator:
         """This parameter's own random stream for a run: adding a dispersion moves no other draw."""

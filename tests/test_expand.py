@@ -1,13 +1,13 @@
 """Expansion: counts, ids, seeds shared across cases, dispersion draws."""
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import examples
 from scipy import special, stats
 
-from pipeline.expand.cases import expand
+from pipeline.expand.cases import Expansion, cases, expand
 from pipeline.expand.cases import replicate_seed
 from pipeline.spec import load_spec
 from pipeline.spec.dispersions import Dispersion
@@ -192,3 +192,16 @@ def test_ids_ignore_parameters_given_at_their_default(write_spec):
     assert [(r.run_id, r.case_id) for r in expand(plain)] == [(r.run_id, r.case_id) for r in expand(explicit)]
     other = load_spec(write_spec(NOISE_SWEEP + "[controller]\nkp_z = 0.65\n", "other"))
     assert not {r.run_id for r in expand(plain)} & {r.run_id for r in expand(other)}
+
+
+@given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 3)), min_size=1, max_size=6))
+@settings(max_examples=examples(30), suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_an_expansion_asked_for_growing_limits_gives_what_expand_gives(tiny_spec, looks):
+    """The [stopping] rounds keep one Expansion and ask it for more replicates at every look (or
+    fewer, for a case that closed): each answer must be expand's with those limits, run for run."""
+    spec = load_spec(tiny_spec(replicates=4))
+    ids = [c.case_id for c in cases(spec)]
+    runs = Expansion(spec)
+    for a, b in looks:
+        limits = {ids[0]: a, ids[1]: b, ids[2]: a + b}
+        assert runs.within(limits) == list(expand(spec, limits))

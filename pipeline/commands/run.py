@@ -15,7 +15,7 @@ from pipeline.commands import Print
 from pipeline.expand.run import Run
 from pipeline.execute.runner import execute
 from pipeline.expand.draws import design_warnings
-from pipeline.expand.cases import case_label, cases, estimated_seconds, expand, run_ids
+from pipeline.expand.cases import Expansion, case_label, cases, estimated_seconds, expand, run_ids
 from pipeline.errors import SpecError
 from pipeline.spec.document import resolved_document
 from pipeline.spec.load import load_spec
@@ -121,11 +121,11 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
         def fly(runs: Iterable[Run], n: int) -> None:
             execute(runs, n, run_seconds, store, spec.trace_hz, jobs, backend, scheduler, quiet)
 
-        def run(todo: set[str], limits: dict[str, int] | None = None) -> None:
-            fly((r for r in expand(spec, limits) if r.run_id in todo), len(todo))
+        def run(todo: set[str]) -> None:
+            fly((r for r in expand(spec) if r.run_id in todo), len(todo))
 
         if spec.stopping:
-            rounds(spec, store, expected, run, where, say)
+            rounds(spec, store, expected, fly, where, say)
         elif spec.adaptive:
             adapt(spec, store, fly, where, say)
         else:
@@ -175,18 +175,20 @@ def stage(spec: Spec, run: Run) -> str:
     return f"level {run.level}"
 
 
-def rounds(spec: Spec, store: Store, expected: set[str], run, where: str, say: Print) -> None:
+def rounds(spec: Spec, store: Store, expected: set[str], fly, where: str, say: Print) -> None:
     """[stopping]: add a batch of replicates to every open case until every case has closed."""
-    from pipeline.expand.stopping import case_states, limits, run_ids_within
+    from pipeline.expand.stopping import case_states, limits
 
+    runs = Expansion(spec)
     while True:
         rows = study_rows(store.read_runs(STATE_COLUMNS), expected, CODE_VERSION)
         states = case_states(spec, rows)
-        todo = run_ids_within(spec, limits(states)) - set(rows["run_id"])
+        within = runs.within(limits(states))
+        todo = {r.run_id for r in within} - set(rows["run_id"])
         n_open = sum(not s.closed for s in states.values())
         if not todo:
             say(f"{spec.name}: all {len(states)} cases closed, {len(rows)} runs stored")
             return
         say(f"{spec.name}: {len(states) - n_open} of {len(states)} cases closed, {len(rows)} runs stored; "
             f"running {len(todo)} on {where}")
-        run(todo, limits(states))
+        fly((r for r in within if r.run_id in todo), len(todo))

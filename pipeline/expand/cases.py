@@ -94,13 +94,38 @@ def expand(spec: Spec, limits: dict[str, int] | None = None) -> Iterator[Run]:
     first = first_draws(spec, seeds)
     for case in cases(spec):
         n = case.replicates if limits is None else min(case.replicates, limits.get(case.case_id, 0))
-        for r in range(n):
-            params, problem = resolve(case, seeds[r], first[r], spec)
-            identity = (params.identity() if params
-                        else {"case": case.case_id, "seed": seeds[r], "problem": problem})
-            yield Run(digest(identity, 16), case.case_id, case.values, r, params, problem,
-                      keep_trace=r < spec.trace_replicates, random=case.random,
-                      base=None if params else case.params, drawn=None if params else {d.name: None for d in spec.dispersions})
+        yield from case_runs(spec, case, seeds, first, range(n))
+
+
+def case_runs(spec: Spec, case: Case, seeds: list[int], first: np.ndarray, replicates: range) -> Iterator[Run]:
+    """The runs of one case's ``replicates`` (``seeds`` and ``first``: every replicate's seed and draw)."""
+    for r in replicates:
+        params, problem = resolve(case, seeds[r], first[r], spec)
+        identity = (params.identity() if params
+                    else {"case": case.case_id, "seed": seeds[r], "problem": problem})
+        yield Run(digest(identity, 16), case.case_id, case.values, r, params, problem,
+                  keep_trace=r < spec.trace_replicates, random=case.random,
+                  base=None if params else case.params, drawn=None if params else {d.name: None for d in spec.dispersions})
+
+
+class Expansion:
+    """A study's runs, each made once and kept: the rounds of a [stopping] study ask for the same
+    first replicates at every look, and a run's validation is most of a short run's cost."""
+
+    def __init__(self, spec: Spec):
+        self.spec, self.seeds = spec, replicate_seeds(spec)
+        self.first = first_draws(spec, self.seeds)
+        self.cases = cases(spec)
+        self.made: dict[str, list[Run]] = {case.case_id: [] for case in self.cases}
+
+    def within(self, limits: dict[str, int]) -> list[Run]:
+        """What ``expand(spec, limits)`` yields, in its order."""
+        out = []
+        for case in self.cases:
+            runs, n = self.made[case.case_id], min(case.replicates, limits.get(case.case_id, 0))
+            runs.extend(case_runs(self.spec, case, self.seeds, self.first, range(len(runs), n)))
+            out.extend(runs[:n])
+        return out
 
 
 def run_ids(spec: Spec) -> set[str]:

@@ -51,7 +51,7 @@ failure = "final_err_m > {C:.8f}"
 
 def check(found: dict[str, float]) -> None:
     """The interval's coverage and the reported coefficient of variation against the spread."""
-    print(found)  # python -m pytest -m slow -s shows the figures
+    print(found)  # python -m pytest -m slow -n 0 -s shows the figures
     assert found["estimates"] == found["studies"], found
     assert found["coverage"] >= 0.90, found
     assert abs(found["reported_cov"] / found["empirical_cov"] - 1) <= 0.25, found

@@ -168,18 +168,28 @@ def test_a_design_point_search_out_of_budget_gives_no_estimate_and_says_so(write
 
 
 def test_a_last_level_whose_runs_all_fail_has_reached_the_failure_set(write_spec, tmp_path):
-    """Seed 93, third replication: its fourth threshold falls a hair short of c, and every chain
-    of its fifth level stays beyond c (185 of its 300 runs fail), so SubsetSampling stops without
-    recording that level; it is a replication that reached the failure set, with its estimate,
-    not one whose levels stalled."""
+    """A replication whose last intermediate threshold falls a hair short of c (seed 93 makes one:
+    its third, at 20 s) and whose next level has at least p0 N of its runs beyond c has reached the
+    failure set: its last threshold is c and the study has its estimate, not the note of one whose
+    levels stalled. The branch is read from the stored rows (a replication's runs are consecutive
+    replicates, its levels counting up from 0), so that a seed that stopped reaching it fails here,
+    not in an assertion on its path."""
     c = 1.14870877  # P(final_err_m > c) = 1e-4 with s ~ N(1.01, 0.05)
     spec = write_spec(UNEQUAL.format(seed=93).replace("duration_s = 10.0", "duration_s = 20.0")  # its path at 20 s
                       + f'[rare_event]\nfailure = "final_err_m > {c}"\nsamples_per_level = 300\np0 = 0.1\n'
                       "max_levels = 8\nreplications = 3\n", "last")
     run_study(spec, tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
-    last = e["thresholds"].split(" | ")[2].split()
-    assert float(last[-2]) < c and float(last[-1]) == pytest.approx(c, rel=1e-3) and len(last) == 5
+    thresholds = [[float(t) for t in rep.split()] for rep in e["thresholds"].split(" | ")]
+    rows = pd.read_parquet(tmp_path / "s" / "runs").sort_values("replicate")
+    levels = [g["level"] for _, g in rows.groupby((rows["level"].diff() < 0).cumsum())]
+    assert len(levels) == len(thresholds) == 3
+    hair = [j for j, t in enumerate(thresholds) if len(t) > 1 and c * (1 - 1e-3) < t[-2] < c]
+    assert hair, thresholds  # the branch this test is for
+    for j in hair:
+        top = rows.loc[levels[j].index][levels[j] == levels[j].max()]
+        assert (top["final_err_m"] > c).sum() >= 0.1 * len(top)  # its last level's runs reach the failure set
+        assert thresholds[j][-1] == pytest.approx(c, rel=1e-3)
     assert e["ci_lo"] <= sum(unequal_sides(c)) <= e["ci_hi"] and e["note"] == ""
 
 

@@ -1,7 +1,8 @@
 """The documents live in the repository and stand alone: the spec reference names what the code
-takes (every parameter, table and command); README and `pipeline --help` point to it and to the
-model; and no tracked file refers to a document that is not in the repository, to a section that
-document does not have, or to a path outside the repository."""
+takes (every parameter, table and command); README points to it and to the model, `pipeline --help`
+to it; and no tracked file refers to a document that is not in the repository, to a section that
+document does not have, by a relative path that climbs out of the repository, or by an absolute
+path into /work (where the project's material outside a clone lives)."""
 
 import argparse
 import contextlib

@@ -13,7 +13,8 @@ import pytest
 
 from conftest import TINY, cli, sorted_rows, start_run
 from pipeline.commands.run import run_study
-from pipeline.execute import runner
+from pipeline.execute import interrupts, runner
+from pipeline.execute.runner import batches
 from pipeline.store.store import Store
 
 RUNS = 4 * 400  # enough for several chunks of 500 rows
@@ -133,7 +134,21 @@ def test_ctrl_c_while_runs_fly_stops_the_study_after_its_batches_in_flight(clean
     # at --jobs 1 the runs fly in the main thread, where a KeyboardInterrupt raised inside one of
     # numba's callbacks around the kernel came out as a SystemError: the worker took it for a
     # failing batch, flew its runs again one by one, and the study went on to its end
+    # at every job count the dispatch stops: each batch drawn from the expansion notes whether the
+    # interrupt had come; after it at most the one batch takewhile draws (and drops), where a
+    # runner deaf to it draws every batch left, and the stored rows are no more than the batches
+    # drawn before it, however slow the machine's writes
     monkeypatch.setattr(runner, "CHUNK_ROWS", 100)  # a chunk about every batch: moments to choose from
+    drawn: list[bool] = []
+    sizes: list[int] = []
+
+    def noting(runs, size):
+        sizes.append(size)
+        for batch in batches(runs, size):
+            drawn.append(interrupts.requested())
+            yield batch
+
+    monkeypatch.setattr(runner, "batches", noting)
     spec, expected = clean
     store = Store(tmp_path / "s")
     done = threading.Event()
@@ -145,6 +160,8 @@ def test_ctrl_c_while_runs_fly_stops_the_study_after_its_batches_in_flight(clean
         done.set()
     rows = pd.read_parquet(store.runs)
     assert_stopped_early(rows, expected, jobs)
+    assert drawn.count(True) <= 1, (drawn, sizes)
+    assert len(rows) <= drawn.count(False) * sizes[0]
     assert chunks * 100 <= len(rows) and rows["run_id"].is_unique
     assert set(rows["status"]) == {"ok"}
     run_study(spec, store.root, jobs, quiet=True, say=lambda s: None)

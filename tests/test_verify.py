@@ -168,7 +168,7 @@ def test_a_stopping_claim_takes_its_designs_verdict(write_spec, tmp_path, capsys
     s = next(iter(state.values()))
     assert math.isfinite(row["bound"]) == s.closed
     if most == batch:  # one look: it decides, on Clopper-Pearson's exact one-sided bound
-        assert s.closed and s.judged == batch
+        assert s.closed and s.judged == batch and (s.failures == batch) == (expected == "refuted")
         bound = stats.beta.ppf(0.1, batch - s.failures, s.failures + 1) if claim == "shown" else \
             stats.beta.ppf(0.9, batch - s.failures + 1, s.failures)
         assert row["bound"] == pytest.approx(bound, abs=1e-9)

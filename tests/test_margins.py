@@ -232,9 +232,11 @@ def closed_loop_stable(loop, gain: float) -> bool:
 def assert_gain_margins_are_python_controls_edges(m: dict, loop, where: str) -> None:
     """gm_db and gm_low_db where python-control's closed loop changes stability: just inside each
     margin (toward gain 1) it is as stable as at gain 1, just outside it is not. A loop whose
-    closed-loop poles sit on the unit circle to round-off at gain 1 has no verdict to compare
-    (kd T = kp T^2 / 2 makes det(A - g B K) = 1 at every gain g: the poles never leave the circle)."""
+    closed-loop poles sit on the unit circle to round-off at gain 1 has no edge to compare
+    (kd T = kp T^2 / 2 makes det(A - g B K) = 1 at every gain g: the poles never leave the circle);
+    it is not asymptotically stable, and must not be called stable."""
     if abs(np.max(np.abs(np.linalg.eigvals(loop.A - loop.B @ loop.K))) - 1.0) < 1e-9:
+        assert not m["stable"], where
         return
     assert closed_loop_stable(loop, 1.0) == m["stable"], where
     for col in ("gm_db", "gm_low_db"):

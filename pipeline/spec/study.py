@@ -19,7 +19,11 @@ from pipeline.vocabulary import METRICS
 
 SPEC_METRICS = [*METRICS, "t_end_s"]
 """What a requirement, a [stopping] target or a design may name: every metric and the flight's end."""
-MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 30.0}
+MARGIN_REQUIREMENTS = {"gm_db_min": 6.0, "pm_deg_min": 25.0}
+"""The margins every study judges unless it says otherwise: the classical 6 dB, and a phase margin
+below the classical 30 deg, which the paper's own lateral loops miss (29.4 deg nominal, 26.4 deg at
+worst over the campaign's mass and inertia box; docs/choices.md, "Margins"): a default must
+not fail a healthy vehicle. A study that asks for 30 writes pm_deg_min = 30 (studies/campaign.toml)."""
 DEFAULT_REQUIREMENTS = {"mse_z_max": 1.0, "max_tilt_deg_max": 30.0, "osc_tilt_deg_max": 3.0, **MARGIN_REQUIREMENTS}
 DESCENT_REQUIREMENTS = {"td_vz_m_s_max": 1.5, "td_vh_m_s_max": 0.5, "td_tilt_deg_max": 5.0, "td_rate_deg_s_max": 10.0,
                         "td_miss_m_max": 2.0}  # a legged lander's gear limits (docs/model.md, "Descent and touchdown")

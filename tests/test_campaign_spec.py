@@ -36,8 +36,10 @@ def sha(ids) -> str:
 
 @pytest.mark.parametrize("name", sorted(k for k in BEFORE if not k.startswith("_")))
 def test_every_existing_study_keeps_its_run_and_case_ids(name):
-    """The ids of commit a77b311 (before the campaign parameters): a draw or a default that moved
-    would change a run id (its hash holds every parameter off its default, drawn values included)."""
+    """The ids of commit a77b311 (before the campaign parameters), those of the truncated-normal
+    studies since their quantile came from OpenTURNS (the file's ``_truncnorm``): a draw or a default
+    that moved would change a run id (its hash holds every parameter off its default, drawn values
+    included)."""
     spec = load_spec(STUDIES / f"{name}.toml")
     ids = run_ids(spec)
     assert len(ids) == BEFORE[name]["runs"]

@@ -39,7 +39,8 @@ def test_a_truncated_normal_study_has_the_same_run_ids_with_numpys_avx512_code_o
     off = env | {"NPY_DISABLE_CPU_FEATURES": " ".join(avx512_features())}
     # the switch works: numpy's log of these numbers differs in some last bit with it off
     probe = "import numpy as np; x = np.random.default_rng(0).random(4096) + 0.5; print(np.log(x).tobytes().hex())"
-    logs = [subprocess.run([sys.executable, "-c", probe], env=e, capture_output=True, text=True, check=True).stdout
+    logs = [subprocess.run([sys.executable, "-c", probe], env=e, capture_output=True, text=True, check=True,
+                           timeout=120).stdout
             for e in (env, off)]
     if logs[0] == logs[1]:
         pytest.skip("numpy's log is the same with its AVX-512 code off on this build")

@@ -1,6 +1,7 @@
 """Expansion: counts, ids, seeds shared across cases, dispersion draws."""
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -108,6 +109,23 @@ def test_truncated_normal_draws_invert_the_truncated_normal_cdf(u, low, span):
     np.testing.assert_allclose(x, 1.0 + 0.2 * special.ndtri(Pa + u * (Pb - Pa)), rtol=0, atol=1e-9)
     np.testing.assert_allclose(x, stats.truncnorm(a, b, loc=1.0, scale=0.2).ppf(u), rtol=1e-12, atol=0)
     assert np.all((low <= x) & (x <= high))
+
+
+@pytest.mark.parametrize("low,high", [(1.07, 1.1), (1.09, 1.2), (1.2, 1.3), (0.7, 0.8), (1.0, 1.5), (0.995, 1.1)])
+def test_a_truncation_far_from_the_mean_draws_scipys_truncated_normal(low, high):
+    """Mean 1, std 0.01: bounds 7 to 30 sigma above (or below) the mean, where Phi(a) is within 1e-12
+    of 1 (of 0). OpenTURNS's own quantile there lost its digits (every draw at `high`); the code
+    mirrors a truncation above the mean. scipy.stats.truncnorm (log-space tails) is the reference:
+    to 1e-9 relative, within the bounds, and the mean of the draws that of the law."""
+    from scipy import stats
+
+    d = Dispersion("mass_scale", "truncnorm", (("mean", 1.0), ("std", 0.01), ("low", low), ("high", high)))
+    u = np.random.default_rng(7).random(20000)
+    law = stats.truncnorm((low - 1.0) / 0.01, (high - 1.0) / 0.01, loc=1.0, scale=0.01)
+    x = d.ppf(u)
+    np.testing.assert_allclose(x, law.ppf(u), rtol=1e-9, atol=0)
+    assert np.all((low <= x) & (x <= high))
+    assert abs(x.mean() - law.mean()) < 4 * law.std() / np.sqrt(len(u))
 
 
 def test_a_symmetric_truncated_normal_has_its_mean_as_median_and_its_bounds_as_ends():

@@ -133,8 +133,8 @@ def test_ctrl_c_while_runs_fly_stops_the_study_after_its_batches_in_flight(clean
                                                                           chunks):
     # at --jobs 1 the runs fly in the main thread, where a KeyboardInterrupt raised inside one of
     # numba's callbacks around the kernel came out as a SystemError: the worker took it for a
-    # failing batch, flew its runs again one by one, and the study went on to its end
-    # at every job count the dispatch stops: each batch drawn from the expansion notes whether the
+    # failing batch, flew its runs again one by one, and the study went on to its end.
+    # At every job count the dispatch stops: each batch drawn from the expansion notes whether the
     # interrupt had come; after it at most the one batch takewhile draws (and drops), where a
     # runner deaf to it draws every batch left, and the stored rows are no more than the batches
     # drawn before it, however slow the machine's writes

@@ -14,6 +14,7 @@ from analysis.margins.batched import many_margins
 from analysis.margins.linearise import run_loops
 from analysis.margins.phases import at_end, burns_fuel
 from pipeline.sim.params import RunParams, stored_columns
+from pipeline.spec.study import MARGIN_REQUIREMENTS
 from pipeline.store.row import parameter_values
 
 # The run columns the linearised loops depend on: the controller by its law only (the geometric
@@ -82,8 +83,9 @@ def plant_rows(runs: pd.DataFrame) -> pd.DataFrame:
     return valid
 
 
-def margins_table(runs: pd.DataFrame, gm_min_db: float | None = 6.0, pm_min_deg: float | None = 30.0,
-            jobs: int = 2) -> pd.DataFrame:
+def margins_table(runs: pd.DataFrame, gm_min_db: float | None = MARGIN_REQUIREMENTS["gm_db_min"],
+                  pm_min_deg: float | None = MARGIN_REQUIREMENTS["pm_deg_min"],
+                  jobs: int = 2) -> pd.DataFrame:
     """One row per run and loop (``MARGIN_COLUMNS``); a loop meets the requirement (``meets``) at
     the start mass, and with fuel burn at the end mass (``_end``). Runs without parameters are left out."""
     valid = plant_rows(runs.dropna(subset=PLANT_COLUMNS))

@@ -9,8 +9,10 @@ normal takes OpenTURNS's ``TruncatedNormal`` quantile, imported only then.
 Not ``scipy.stats.truncnorm``: its ppf goes through numpy's log and exp,
 whose last bit depends on the CPU (numpy picks AVX-512 code where the CPU has
 it), and a drawn value's last bit is in its run id: the same spec gave other
-run ids on another machine. OpenTURNS computes in its own C++, the same on
-every x86-64 CPU (tests/test_dispersion_machines.py).
+run ids on another machine. OpenTURNS computes in its own C++ with the C
+library's log and exp: the same with numpy's AVX-512 code on or off
+(tests/test_dispersion_machines.py), on every x86-64 CPU with FMA (AVX2 or
+later; glibc and OpenBLAS pick other code without it).
 """
 
 from __future__ import annotations
@@ -59,16 +61,23 @@ class Dispersion:
             return special.ndtri(u) * a["std"] + a["mean"]
         import openturns as ot
 
-        q = self.truncated.computeQuantile(ot.Point(u.ravel()))
-        return np.array(q, dtype=float).reshape(u.shape)
+        law, mirrored = self.truncated
+        q = np.array(law.computeQuantile(ot.Point((1.0 - u if mirrored else u).ravel())), dtype=float).reshape(u.shape)
+        return np.clip(2.0 * a["mean"] - q, a["low"], a["high"]) if mirrored else q
 
     @cached_property
-    def truncated(self) -> openturns.TruncatedNormal:
-        """The ``openturns.TruncatedNormal`` of a truncated normal (made once, as the quantile is asked often)."""
+    def truncated(self) -> tuple[openturns.TruncatedNormal, bool]:
+        """The ``openturns.TruncatedNormal`` the quantile is read from (made once, as it is asked
+        often), and whether it is the mirror image about the mean: OpenTURNS computes the quantile
+        from Phi(a) + u (Phi(b) - Phi(a)), which loses its digits when Phi(a) is near 1, a truncation
+        above the mean (mean 1, std 0.01 in [1.09, 1.2] drew 1.2 every time); below the mean it
+        keeps them, and X = 2 mean - Y, Y truncated to the mirrored bounds, is the same law."""
         import openturns as ot
 
         a = dict(self.args)
-        return ot.TruncatedNormal(a["mean"], a["std"], a["low"], a["high"])
+        if a["low"] > a["mean"]:
+            return ot.TruncatedNormal(a["mean"], a["std"], 2.0 * a["mean"] - a["high"], 2.0 * a["mean"] - a["low"]), True
+        return ot.TruncatedNormal(a["mean"], a["std"], a["low"], a["high"]), False
 
     def stream(self, run_seed: int) -> np.random.Generator:
         """This parameter's own random stream for a run: adding a dispersion moves no other draw."""

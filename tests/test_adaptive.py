@@ -196,12 +196,15 @@ def test_a_last_level_whose_runs_all_fail_has_reached_the_failure_set(write_spec
 def test_a_search_the_budget_cuts_after_both_sides_before_its_end_gives_no_estimate_and_says_so(write_spec,
                                                                                                tmp_path):
     """24 runs find both sides but not the end of MultiFORM's search for a third region: no estimate
-    around what it found (its interval would be too tight were another region left), no samples."""
+    around what it found (its interval would be too tight were another region left), no samples.
+    The two points it names are the closed form's two sides, 1 +- c kp_z / g, heavy first."""
     spec = write_spec(UNEQUAL.format(seed=3) + '[rare_event]\nmethod = "importance"\nfailure = "final_err_m > 1.0982"\n'
                       "samples = 100\nsearch_budget = 24\n", "cut")
     run_study(spec, tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
     assert math.isnan(e["p_fail"]) and "spent search_budget = 24 runs after 2 design point(s)" in e["note"]
+    points = [float(p.split()[0].split("=")[1]) for p in e["design_point"].split("; ")]
+    assert points == pytest.approx([1 + 1.0982 * KP_Z / G, 1 - 1.0982 * KP_Z / G], abs=2e-3)
     rows = pd.read_parquet(tmp_path / "s" / "runs")
     assert len(rows) == e["n_runs"] <= 24 and set(rows["level"]) == {0}
 

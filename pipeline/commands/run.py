@@ -88,7 +88,8 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
     """Run every missing run of the spec into its store and print the summary; return the store.
 
     Nothing is written before the spec, the store's folder and the code version are checked.
-    Runs are expanded as they are dispatched, so memory does not grow with the study.
+    Runs are expanded as they are dispatched, so memory does not grow with the study; a [stopping]
+    study keeps its runs, made once, for every look (``Expansion``).
     """
     spec = load_spec(spec_path)
     for line in design_warnings(spec) + unjudged_notes(spec):
@@ -98,7 +99,9 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
         change = spec_change(store, spec)
         stored = store.scan()
         # an adaptive design's runs are known as it goes: every stored row counts as the study's
-        expected = {r.run_id for r in stored.rows} if spec.adaptive else run_ids(spec)
+        expansion = Expansion(spec) if spec.stopping else None
+        expected = ({r.run_id for r in stored.rows} if spec.adaptive else
+                    {r.run_id for r in expansion.within()} if expansion else run_ids(spec))
         inventory = take_inventory(stored, expected, CODE_VERSION)
         rerun = check_version(store, inventory, rerun_stale)
         if rerun:  # the checks are passed: from here on the store is written
@@ -125,7 +128,7 @@ def run_study(spec_path: str | Path, store_dir: str | Path | None = None, jobs: 
             fly((r for r in expand(spec) if r.run_id in todo), len(todo))
 
         if spec.stopping:
-            rounds(spec, store, expected, fly, where, say)
+            rounds(spec, expansion, store, expected, fly, where, say)
         elif spec.adaptive:
             adapt(spec, store, fly, where, say)
         else:
@@ -175,11 +178,10 @@ def stage(spec: Spec, run: Run) -> str:
     return f"level {run.level}"
 
 
-def rounds(spec: Spec, store: Store, expected: set[str], fly, where: str, say: Print) -> None:
+def rounds(spec: Spec, runs: Expansion, store: Store, expected: set[str], fly, where: str, say: Print) -> None:
     """[stopping]: add a batch of replicates to every open case until every case has closed."""
     from pipeline.expand.stopping import case_states, limits
 
-    runs = Expansion(spec)
     while True:
         rows = study_rows(store.read_runs(STATE_COLUMNS), expected, CODE_VERSION)
         states = case_states(spec, rows)

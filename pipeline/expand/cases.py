@@ -93,8 +93,12 @@ def expand(spec: Spec, limits: dict[str, int] | None = None) -> Iterator[Run]:
     seeds = replicate_seeds(spec)
     first = first_draws(spec, seeds)
     for case in cases(spec):
-        n = case.replicates if limits is None else min(case.replicates, limits.get(case.case_id, 0))
-        yield from case_runs(spec, case, seeds, first, range(n))
+        yield from case_runs(spec, case, seeds, first, range(replicates_within(case, limits)))
+
+
+def replicates_within(case: Case, limits: dict[str, int] | None) -> int:
+    """How many of the case's first replicates ``limits`` keeps (None: all of them)."""
+    return case.replicates if limits is None else min(case.replicates, limits.get(case.case_id, 0))
 
 
 def case_runs(spec: Spec, case: Case, seeds: list[int], first: np.ndarray, replicates: range) -> Iterator[Run]:
@@ -118,11 +122,11 @@ class Expansion:
         self.cases = cases(spec)
         self.made: dict[str, list[Run]] = {case.case_id: [] for case in self.cases}
 
-    def within(self, limits: dict[str, int]) -> list[Run]:
+    def within(self, limits: dict[str, int] | None = None) -> list[Run]:
         """What ``expand(spec, limits)`` yields, in its order."""
         out = []
         for case in self.cases:
-            runs, n = self.made[case.case_id], min(case.replicates, limits.get(case.case_id, 0))
+            runs, n = self.made[case.case_id], replicates_within(case, limits)
             runs.extend(case_runs(self.spec, case, self.seeds, self.first, range(len(runs), n)))
             out.extend(runs[:n])
         return out

@@ -57,6 +57,11 @@ def analyzed(store) -> pd.Series:
     return pd.read_csv(store / "analysis" / "rare_event.csv").iloc[0]
 
 
+def design_points(e: pd.Series) -> list[float]:
+    """The mass scale of each design point a rare_event row names ("mass_scale=1.189 (beta 3.58); ...")."""
+    return [float(p.split()[0].split("=")[1]) for p in e["design_point"].split("; ")]
+
+
 def estimate(store) -> pd.Series:
     """The same row from the design's table alone (analyze's margins, of every run, are not needed)."""
     return adaptive_tables(load_spec(store / "study.toml"), load(store))["rare_event"].iloc[0]
@@ -117,7 +122,7 @@ def test_importance_sampling_finds_a_one_sided_tail_with_its_interval_holding_th
     assert e["ci_lo"] <= p <= e["ci_hi"] and e["cov"] < 0.1
     # the design point: the tail's edge, s - 1 = c Kp_z / g (beta standard deviations of the
     # truncated normal's own standard space); the inertia has no say in a settled hover
-    assert float(e["design_point"].split()[0].split("=")[1]) == pytest.approx(1 + threshold(p) * KP_Z / G, abs=2e-3)
+    assert design_points(e)[0] == pytest.approx(1 + threshold(p) * KP_Z / G, abs=2e-3)
     assert e["beta"] == pytest.approx(stats.norm.isf(p), abs=0.02)
     rows = pd.read_parquet(tmp_path / "s" / "runs")
     search, samples = rows[rows["level"] == 0], rows[rows["level"] == 1]
@@ -155,8 +160,7 @@ def test_importance_sampling_sees_both_unequal_sides_and_its_interval_holds_the_
     run_study(spec, tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
     assert e["ci_lo"] <= heavy + light <= e["ci_hi"] and heavy < e["ci_lo"], (e["ci_lo"], heavy + light, e["ci_hi"])
-    points = [float(p.split()[0].split("=")[1]) for p in e["design_point"].split("; ")]
-    assert points == pytest.approx([1 + c * KP_Z / G, 1 - c * KP_Z / G], abs=2e-3)  # heavy first: the nearer
+    assert design_points(e) == pytest.approx([1 + c * KP_Z / G, 1 - c * KP_Z / G], abs=2e-3)  # heavy first: the nearer
     assert e["n_independent"] == 1000 and e["note"] == ""
 
 
@@ -203,8 +207,7 @@ def test_a_search_the_budget_cuts_after_both_sides_before_its_end_gives_no_estim
     run_study(spec, tmp_path / "s", **QUIET)
     e = estimate(tmp_path / "s")
     assert math.isnan(e["p_fail"]) and "spent search_budget = 24 runs after 2 design point(s)" in e["note"]
-    points = [float(p.split()[0].split("=")[1]) for p in e["design_point"].split("; ")]
-    assert points == pytest.approx([1 + 1.0982 * KP_Z / G, 1 - 1.0982 * KP_Z / G], abs=2e-3)
+    assert design_points(e) == pytest.approx([1 + 1.0982 * KP_Z / G, 1 - 1.0982 * KP_Z / G], abs=2e-3)
     rows = pd.read_parquet(tmp_path / "s" / "runs")
     assert len(rows) == e["n_runs"] <= 24 and set(rows["level"]) == {0}
 
